@@ -22,10 +22,11 @@ endif()
 
 # Simulation models (host only, never in firmware).
 add_library(sg_host_sim STATIC ${CMAKE_CURRENT_SOURCE_DIR}/sim_paw3205.c ${CMAKE_CURRENT_SOURCE_DIR}/plant_friction.c
-            ${CMAKE_CURRENT_SOURCE_DIR}/plant_object.c)
+            ${CMAKE_CURRENT_SOURCE_DIR}/plant_object.c ${CMAKE_CURRENT_SOURCE_DIR}/servo.c)
 target_include_directories(sg_host_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_options(sg_host_sim PRIVATE ${SG_WARNINGS})
-target_link_libraries(sg_host_sim PUBLIC sg_core m)
+find_package(Threads REQUIRED)
+target_link_libraries(sg_host_sim PUBLIC sg_core m Threads::Threads)
 
 enable_testing()
 file(GLOB SG_HOST_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test/test_*.c)

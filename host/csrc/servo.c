@@ -1,0 +1,914 @@
+#define _GNU_SOURCE
+#include "servo.h"
+
+#include <errno.h>
+#include <fcntl.h>
+#include <math.h>
+#include <poll.h>
+#include <pthread.h>
+#include <sched.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/mman.h>
+#include <sys/prctl.h>
+#include <sys/socket.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "sg/gripper_app.h"
+
+enum {
+    RDT_RECORD = 36,
+    READ_CHUNK = 4096,
+    GUARD_US = 150                        // stop servicing I/O this long before a deadline, then sleep to it
+};
+
+static const uint32_t STATUS_SUMMARY = 0x80000000u;   // bit 31: some error (summary)
+static const uint32_t STATUS_SATURATION = 0x00020000u; // bit 17: transducer saturation or A/D error
+static const uint32_t STATUS_MONITOR = 0x00010000u;   // bit 16: a latched user threshold
+
+/* ---------------------------------------------------------------------------------------------------- */
+/* supervisor                                                                                           */
+
+void sg_supervisor_default_config(sg_supervisor_config_t *cfg)
+{
+    cfg->ft_max_age_us = 50000u;
+    cfg->max_force = 45.0f;
+}
+
+void sg_supervisor_step(const sg_supervisor_config_t *cfg, const sg_supervisor_input_t *in,
+                        sg_supervisor_output_t *out)
+{
+    uint32_t flags = 0;
+    for (uint32_t k = 0; k < SG_SERVO_BOXES; k++) {
+        const uint32_t sh = k;  // box k's flags are the k-th bit of each pair
+        if (!in->ft_seen[k]) {
+            flags |= (SG_SUP_FT1_NEVER | SG_SUP_FT1_STALE) << sh;
+            continue;
+        }
+        const uint64_t age = in->now_us > in->ft_arrival_us[k] ? in->now_us - in->ft_arrival_us[k] : 0u;
+        if (age > cfg->ft_max_age_us) { flags |= (uint32_t)SG_SUP_FT1_STALE << sh; }
+        const uint32_t st = in->ft_status[k];
+        if (st & STATUS_SATURATION) { flags |= (uint32_t)SG_SUP_FT1_SATURATED << sh; }
+        const uint32_t fault_bits = st & ~(STATUS_SUMMARY | STATUS_SATURATION | STATUS_MONITOR);
+        const int summary_alone = (st & STATUS_SUMMARY) && !(st & (STATUS_SATURATION | STATUS_MONITOR));
+        if (fault_bits != 0 || summary_alone) { flags |= (uint32_t)SG_SUP_FT1_STATUS << sh; }
+    }
+    float f_d = in->f_d;
+    if (!isfinite(f_d)) {
+        flags |= SG_SUP_FD_NONFINITE;
+        f_d = isfinite(in->f_d_last) ? in->f_d_last : 0.0f;
+    }
+    if (f_d > cfg->max_force) {
+        f_d = cfg->max_force;
+        flags |= SG_SUP_FD_CLAMPED;
+    } else if (f_d < -cfg->max_force) {
+        f_d = -cfg->max_force;
+        flags |= SG_SUP_FD_CLAMPED;
+    }
+    const uint32_t untrusted = SG_SUP_FT1_STALE | SG_SUP_FT2_STALE | SG_SUP_FT1_STATUS | SG_SUP_FT2_STATUS |
+                               SG_SUP_FT1_SATURATED | SG_SUP_FT2_SATURATED;
+    if (flags & untrusted) { flags |= SG_SUP_OPEN_LOOP; }
+    if (!in->link_up) { flags |= SG_SUP_LINK_DOWN; }
+    if (!in->link_up || in->mode != SG_SERVO_FORCE) { flags |= SG_SUP_NO_COMMAND; }
+    out->flags = flags;
+    out->f_d = f_d;
+}
+
+/* ---------------------------------------------------------------------------------------------------- */
+/* the real-time part's state                                                                           */
+
+struct sg_servo_rt {
+    pthread_t thread;
+    pthread_mutex_t mutex;
+    pthread_cond_t windows_cond;
+    volatile int running;
+    int fd[SG_SERVO_LINKS];
+    int pending_fd[SG_SERVO_LINKS];  ///< handed over by sg_servo_set_fd, installed by the thread; −2: none
+    int ft_fd[SG_SERVO_BOXES];
+    int wake[2];                     ///< pipe: Python queued bytes to send
+    uint8_t realtime, memory_locked;
+    int32_t realtime_errno, mlock_errno;
+};
+
+static void lock(sg_servo_t *self)
+{
+    if (self->rt != NULL) { pthread_mutex_lock(&self->rt->mutex); }
+}
+
+static void unlock(sg_servo_t *self)
+{
+    if (self->rt != NULL) { pthread_mutex_unlock(&self->rt->mutex); }
+}
+
+/* ---------------------------------------------------------------------------------------------------- */
+/* core                                                                                                 */
+
+void sg_servo_default_config(sg_servo_config_t *cfg)
+{
+    memset(cfg, 0, sizeof *cfg);
+    cfg->period_us = 2000u;
+    sg_force_pi_default_config(&cfg->pi);
+    sg_setpoint_default_config(&cfg->setpoint);
+    sg_supervisor_default_config(&cfg->supervisor);
+    cfg->counts_per_force = 1.0e6f;
+    cfg->counts_per_torque = 1.0e6f;
+    cfg->priority = 80;
+    cfg->lock_memory = 1;
+}
+
+sg_status_t sg_servo_init(sg_servo_t *self, const sg_servo_config_t *cfg)
+{
+    if (self == NULL || cfg == NULL) { return SG_ERR_NULL; }
+    if (cfg->period_us < 500u || cfg->period_us > 10000u || cfg->supervisor.ft_max_age_us == 0u ||
+        cfg->priority < 0 || cfg->priority > 99) {
+        return SG_ERR_RANGE;
+    }
+    if (!isfinite(cfg->counts_per_force) || !isfinite(cfg->counts_per_torque) ||
+        !isfinite(cfg->supervisor.max_force)) {
+        return SG_ERR_NONFINITE;
+    }
+    if (cfg->counts_per_force <= 0.0f || cfg->counts_per_torque <= 0.0f || cfg->supervisor.max_force <= 0.0f) {
+        return SG_ERR_RANGE;
+    }
+    struct sg_servo_rt *rt = self->rt;
+    memset(self, 0, sizeof *self);
+    self->rt = rt;
+    self->cfg = *cfg;
+    self->cfg.pi.dt = (float)cfg->period_us * 1e-6f;
+    sg_status_t st = sg_force_pi_init(&self->pi, &self->cfg.pi);
+    if (st != SG_OK) { return st; }
+    st = sg_setpoint_init(&self->setpoint, &self->cfg.setpoint);
+    if (st != SG_OK) { return st; }
+    for (uint32_t i = 0; i < SG_SERVO_LINKS; i++) {
+        sg_proto_decoder_init(&self->decoder[i]);
+        self->link_up[i] = 1;
+        self->link_open[i] = 1;
+    }
+    self->gripper_state = -1;
+    return SG_OK;
+}
+
+sg_status_t sg_servo_set_target(sg_servo_t *self, uint8_t mode, float f_d)
+{
+    if (self == NULL) { return SG_ERR_NULL; }
+    if (mode != SG_SERVO_IDLE && mode != SG_SERVO_FORCE) { return SG_ERR_RANGE; }
+    if (!isfinite(f_d)) { return SG_ERR_NONFINITE; }
+    lock(self);
+    if (mode != self->mode) {
+        sg_force_pi_reset(&self->pi);
+        sg_setpoint_reset(&self->setpoint, 0.0f);
+    }
+    self->mode = mode;
+    self->f_d_request = f_d;
+    unlock(self);
+    return SG_OK;
+}
+
+sg_status_t sg_servo_set_tare(sg_servo_t *self, const float *tare)
+{
+    if (self == NULL || tare == NULL) { return SG_ERR_NULL; }
+    for (int i = 0; i < 12; i++) {
+        if (!isfinite(tare[i])) { return SG_ERR_NONFINITE; }
+    }
+    lock(self);
+    memcpy(self->tare, tare, sizeof self->tare);
+    unlock(self);
+    return SG_OK;
+}
+
+static void push_frame(sg_servo_t *self, uint32_t link, const sg_proto_frame_t *frame, uint64_t now_us)
+{
+    sg_servo_frame_ring_t *r = &self->frame_ring;
+    if (r->head - r->tail >= SG_SERVO_FRAME_RING) {
+        self->frame_overflow++;
+        return;
+    }
+    sg_servo_frame_t *f = &r->item[r->head % SG_SERVO_FRAME_RING];
+    f->arrival_us = now_us;
+    f->link = (uint8_t)link;
+    f->frame = *frame;
+    r->head++;
+}
+
+static void on_frame(sg_servo_t *self, uint32_t link, const sg_proto_frame_t *frame, uint64_t now_us)
+{
+    if (link != SG_SERVO_GRIPPER && frame->id == SG_MSG_VELSENSE_TELEMETRY) {
+        sg_msg_velsense_telemetry_t m;
+        if (sg_proto_decode(frame, &m, sizeof m) != SG_OK) { return; }
+        const uint32_t finger = link - 1u;
+        sg_servo_window_t w;
+        w.arrival_us = now_us;
+        w.time_us = m.time_us;
+        w.dt = m.dt;
+        memcpy(w.v, m.v, sizeof w.v);
+        w.residual = m.residual;
+        w.valid_mask = m.valid_mask;
+        w.used_mask = m.used_mask;
+        w.rejected = m.rejected;
+        w.flags = m.flags;
+        self->last_window[finger] = w;
+        self->windows[finger]++;
+        sg_servo_window_ring_t *r = &self->window_ring[finger];
+        if (r->head - r->tail >= SG_SERVO_WINDOW_RING) {
+            self->window_overflow++;
+        } else {
+            r->item[r->head % SG_SERVO_WINDOW_RING] = w;
+            r->head++;
+        }
+        if (self->rt != NULL) { pthread_cond_broadcast(&self->rt->windows_cond); }
+    } else if (link == SG_SERVO_GRIPPER && frame->id == SG_MSG_GRIPPER_TELEMETRY) {
+        sg_msg_gripper_telemetry_t m;
+        if (sg_proto_decode(frame, &m, sizeof m) == SG_OK) { self->gripper_state = m.state; }
+    }
+    push_frame(self, link, frame, now_us);
+}
+
+static void feed_serial_locked(sg_servo_t *self, uint32_t link, const uint8_t *data, size_t len, uint64_t now_us)
+{
+    sg_proto_frame_t frame;
+    size_t pos = 0;
+    while (pos < len) {
+        size_t used = 0;
+        const int32_t got = sg_proto_decoder_push(&self->decoder[link], data + pos, len - pos, &used, &frame);
+        pos += used;
+        if (got == SG_PROTO_FRAME) { on_frame(self, link, &frame, now_us); }
+        if (used == 0) { break; }  // cannot happen (push always consumes), but never loop forever
+    }
+}
+
+void sg_servo_feed_serial(sg_servo_t *self, uint32_t link, const uint8_t *data, size_t len, uint64_t now_us)
+{
+    if (self == NULL || data == NULL || link >= SG_SERVO_LINKS) { return; }
+    lock(self);
+    feed_serial_locked(self, link, data, len, now_us);
+    unlock(self);
+}
+
+static uint32_t be32(const uint8_t *p)
+{
+    return (uint32_t)p[0] << 24 | (uint32_t)p[1] << 16 | (uint32_t)p[2] << 8 | (uint32_t)p[3];
+}
+
+static int got_bit(const sg_servo_box_t *b, uint32_t behind)
+{
+    return (b->got[behind / 8u] >> (behind % 8u)) & 1u;
+}
+
+/// Shifts the received-bitmap by `ahead` positions (a newer record arrived) and marks the new newest.
+static void shift_got(sg_servo_box_t *b, uint32_t ahead)
+{
+    if (ahead >= SG_SERVO_SEQ_WINDOW) {
+        memset(b->got, 0, sizeof b->got);
+    } else {
+        for (int32_t i = SG_SERVO_SEQ_WINDOW - 1; i >= 0; i--) {
+            const int32_t from = i - (int32_t)ahead;
+            const uint8_t bit = from >= 0 ? (uint8_t)got_bit(b, (uint32_t)from) : 0u;
+            const uint32_t u = (uint32_t)i;
+            b->got[u / 8u] = (uint8_t)((b->got[u / 8u] & ~(1u << (u % 8u))) | ((uint32_t)bit << (u % 8u)));
+        }
+    }
+    b->got[0] |= 1u;
+}
+
+/// The SequenceTracker rules: 1 when the record is new and in order.
+static int accept_seq(sg_servo_box_t *b, uint32_t seq)
+{
+    if (!b->seen) {
+        b->seen = 1;
+        b->last_seq = seq;
+        memset(b->got, 0, sizeof b->got);
+        b->got[0] = 1u;
+        return 1;
+    }
+    const uint32_t ahead = seq - b->last_seq;
+    if (ahead == 0) {
+        b->stats.duplicates++;
+        return 0;
+    }
+    if (ahead < 0x80000000u) {
+        b->stats.lost += ahead - 1u;
+        shift_got(b, ahead);
+        b->last_seq = seq;
+        return 1;
+    }
+    const uint32_t behind = 0u - ahead;
+    if (behind < SG_SERVO_SEQ_WINDOW) {
+        if (got_bit(b, behind)) {
+            b->stats.duplicates++;
+        } else {
+            b->got[behind / 8u] |= (uint8_t)(1u << (behind % 8u));
+            if (b->stats.lost > 0) { b->stats.lost--; }
+            b->stats.out_of_order++;
+        }
+        return 0;
+    }
+    b->stats.restarts++;  // far behind: the box started a new stream
+    b->last_seq = seq;
+    memset(b->got, 0, sizeof b->got);
+    b->got[0] = 1u;
+    return 1;
+}
+
+void sg_servo_feed_ft(sg_servo_t *self, uint32_t box, const uint8_t *data, size_t len, uint64_t now_us)
+{
+    if (self == NULL || data == NULL || box >= SG_SERVO_BOXES) { return; }
+    lock(self);
+    sg_servo_box_t *b = &self->box[box];
+    b->stats.packets++;
+    if (len == 0 || len % RDT_RECORD != 0) {
+        b->stats.malformed++;
+        unlock(self);
+        return;
+    }
+    for (size_t off = 0; off < len; off += RDT_RECORD) {
+        const uint8_t *r = data + off;
+        if (!accept_seq(b, be32(r))) { continue; }
+        b->status = be32(r + 8);
+        if (b->status != 0u) { b->stats.status_errors++; }
+        for (int a = 0; a < 6; a++) {
+            const int32_t counts = (int32_t)be32(r + 12 + 4 * a);
+            const float per = a < 3 ? self->cfg.counts_per_force : self->cfg.counts_per_torque;
+            b->wrench[a] = (float)((double)counts / (double)per);
+        }
+        b->arrival_us = now_us;
+        b->stats.records++;
+    }
+    unlock(self);
+}
+
+static void queue_locked(sg_servo_t *self, uint32_t link, const uint8_t *data, size_t len, int *ok)
+{
+    sg_servo_tx_t *q = &self->tx[link];
+    if (q->len + len > SG_SERVO_TX_BYTES) {
+        self->tx_overflow++;
+        *ok = 0;
+        return;
+    }
+    memcpy(q->data + q->len, data, len);
+    q->len += (uint32_t)len;
+    *ok = 1;
+}
+
+static void send_msg_locked(sg_servo_t *self, uint8_t id, const void *msg)
+{
+    uint8_t buf[SG_PROTO_MAX_ENCODED];
+    size_t n = 0;
+    self->command_seq++;
+    if (sg_proto_encode(id, self->command_seq, msg, buf, sizeof buf, &n) == SG_OK) {
+        int ok;
+        queue_locked(self, SG_SERVO_GRIPPER, buf, n, &ok);
+    }
+}
+
+static void tick_locked(sg_servo_t *self, uint64_t now_us, uint64_t deadline_us)
+{
+    sg_supervisor_input_t in;
+    memset(&in, 0, sizeof in);
+    in.now_us = now_us;
+    for (uint32_t k = 0; k < SG_SERVO_BOXES; k++) {
+        in.ft_arrival_us[k] = self->box[k].arrival_us;
+        in.ft_seen[k] = self->box[k].seen && self->box[k].stats.records > 0;
+        in.ft_status[k] = self->box[k].status;
+    }
+    in.link_up = self->link_up[SG_SERVO_GRIPPER] && self->link_open[SG_SERVO_GRIPPER];
+    in.mode = self->mode;
+    in.f_d = self->f_d_request;
+    in.f_d_last = self->f_d_last;
+    sg_supervisor_output_t out;
+    sg_supervisor_step(&self->cfg.supervisor, &in, &out);
+    self->f_d_last = out.f_d;
+
+    float w[SG_SERVO_BOXES][6];
+    for (uint32_t k = 0; k < SG_SERVO_BOXES; k++) {
+        for (int a = 0; a < 6; a++) { w[k][a] = self->box[k].wrench[a] - self->tare[k][a]; }
+    }
+    const float f_n = -0.5f * (w[0][2] + w[1][2]);
+    float voltage = 0.0f;
+    if (!(out.flags & SG_SUP_NO_COMMAND)) {
+        const float dt = (float)self->cfg.period_us * 1e-6f;
+        float f_c = out.f_d;
+        if (out.flags & SG_SUP_OPEN_LOOP) {
+            // no trustworthy measurement: the PI would integrate a frozen error; feed-forward only
+            if (!self->open_loop) { sg_force_pi_reset(&self->pi); }
+            self->open_loop = 1;
+        } else {
+            self->open_loop = 0;
+            if (sg_force_pi_step(&self->pi, out.f_d, f_n, &f_c) != SG_OK) { f_c = out.f_d; }
+        }
+        voltage = sg_setpoint_from_force(&self->setpoint, f_c, dt);  // finite and within ±V_max, always
+        if (self->rearm_pending) {
+            send_msg_locked(self, SG_MSG_GRIPPER_ARM, NULL);
+            self->rearm_pending = 0;
+            self->rearms++;
+        }
+        sg_msg_gripper_command_t cmd = {voltage};
+        send_msg_locked(self, SG_MSG_GRIPPER_COMMAND, &cmd);
+    }
+    self->ticks++;
+    if (now_us > deadline_us + self->cfg.period_us) { self->late_ticks++; }
+    self->now_us = now_us;
+    self->flags = out.flags;
+    self->f_n = f_n;
+    self->voltage = voltage;
+
+    sg_servo_tick_ring_t *r = &self->tick_ring;
+    if (r->head - r->tail >= SG_SERVO_TICK_RING) {
+        self->tick_overflow++;
+        return;
+    }
+    sg_servo_tick_t *t = &r->item[r->head % SG_SERVO_TICK_RING];
+    t->t_us = now_us;
+    t->deadline_us = deadline_us;
+    t->flags = out.flags;
+    t->mode = self->mode;
+    t->gripper_state = self->gripper_state < 0 ? 255u : (uint8_t)self->gripper_state;
+    t->command_seq = (out.flags & SG_SUP_NO_COMMAND) ? 0u : self->command_seq;
+    t->f_d = out.f_d;
+    t->f_n = f_n;
+    t->voltage = voltage;
+    memcpy(t->ft, w, sizeof t->ft);
+    for (uint32_t k = 0; k < SG_SERVO_BOXES; k++) {
+        t->ft_age[k] = in.ft_seen[k] ? (float)((double)(now_us - self->box[k].arrival_us) * 1e-6) : -1.0f;
+        memcpy(t->v[k], self->last_window[k].v, sizeof t->v[k]);
+    }
+    r->head++;
+}
+
+void sg_servo_tick(sg_servo_t *self, uint64_t now_us, uint64_t deadline_us)
+{
+    if (self == NULL) { return; }
+    lock(self);
+    tick_locked(self, now_us, deadline_us);
+    unlock(self);
+}
+
+sg_status_t sg_servo_queue_tx(sg_servo_t *self, uint32_t link, const uint8_t *data, size_t len)
+{
+    if (self == NULL || data == NULL) { return SG_ERR_NULL; }
+    if (link >= SG_SERVO_LINKS) { return SG_ERR_RANGE; }
+    int ok;
+    lock(self);
+    queue_locked(self, link, data, len, &ok);
+    unlock(self);
+    if (ok && self->rt != NULL) {
+        const uint8_t one = 1;
+        (void)!write(self->rt->wake[1], &one, 1);  // a full pipe already wakes the thread
+    }
+    return ok ? SG_OK : SG_ERR_RANGE;
+}
+
+static size_t take_locked(sg_servo_t *self, uint32_t link, uint8_t *out, size_t cap)
+{
+    sg_servo_tx_t *q = &self->tx[link];
+    const size_t n = q->len < cap ? q->len : cap;
+    memcpy(out, q->data, n);
+    memmove(q->data, q->data + n, q->len - n);
+    q->len -= (uint32_t)n;
+    return n;
+}
+
+size_t sg_servo_take_tx(sg_servo_t *self, uint32_t link, uint8_t *out, size_t cap)
+{
+    if (self == NULL || out == NULL || link >= SG_SERVO_LINKS) { return 0; }
+    lock(self);
+    const size_t n = take_locked(self, link, out, cap);
+    unlock(self);
+    return n;
+}
+
+static void link_failed_locked(sg_servo_t *self, uint32_t link)
+{
+    if (self->link_up[link]) { self->link_failures[link]++; }
+    self->link_up[link] = 0;
+    self->tx[link].len = 0;  // nothing queued for a cable that is gone survives it
+    sg_proto_decoder_init(&self->decoder[link]);  // a frame cut by the unplug must not swallow the next
+}
+
+void sg_servo_set_link_failed(sg_servo_t *self, uint32_t link, uint8_t failed)
+{
+    if (self == NULL || link >= SG_SERVO_LINKS) { return; }
+    lock(self);
+    if (failed) {
+        link_failed_locked(self, link);
+    } else if (!self->link_up[link]) {
+        self->link_up[link] = 1;
+        if (link == SG_SERVO_GRIPPER && self->mode == SG_SERVO_FORCE) {
+            self->rearm_pending = 1;
+            sg_force_pi_reset(&self->pi);
+        }
+    }
+    unlock(self);
+}
+
+uint32_t sg_servo_drain_ticks(sg_servo_t *self, sg_servo_tick_t *out, uint32_t cap)
+{
+    if (self == NULL || out == NULL) { return 0; }
+    lock(self);
+    sg_servo_tick_ring_t *r = &self->tick_ring;
+    uint32_t n = 0;
+    while (n < cap && r->tail < r->head) { out[n++] = r->item[r->tail++ % SG_SERVO_TICK_RING]; }
+    unlock(self);
+    return n;
+}
+
+uint32_t sg_servo_drain_windows(sg_servo_t *self, uint32_t finger, sg_servo_window_t *out, uint32_t cap)
+{
+    if (self == NULL || out == NULL || finger >= SG_SERVO_BOXES) { return 0; }
+    lock(self);
+    sg_servo_window_ring_t *r = &self->window_ring[finger];
+    uint32_t n = 0;
+    while (n < cap && r->tail < r->head) { out[n++] = r->item[r->tail++ % SG_SERVO_WINDOW_RING]; }
+    unlock(self);
+    return n;
+}
+
+uint32_t sg_servo_drain_frames(sg_servo_t *self, sg_servo_frame_t *out, uint32_t cap)
+{
+    if (self == NULL || out == NULL) { return 0; }
+    lock(self);
+    sg_servo_frame_ring_t *r = &self->frame_ring;
+    uint32_t n = 0;
+    while (n < cap && r->tail < r->head) { out[n++] = r->item[r->tail++ % SG_SERVO_FRAME_RING]; }
+    unlock(self);
+    return n;
+}
+
+void sg_servo_snapshot(sg_servo_t *self, sg_servo_snapshot_t *out)
+{
+    if (self == NULL || out == NULL) { return; }
+    memset(out, 0, sizeof *out);
+    lock(self);
+    out->now_us = self->now_us;
+    out->ticks = self->ticks;
+    out->late_ticks = self->late_ticks;
+    out->skipped_periods = self->skipped_periods;
+    out->flags = self->flags;
+    out->mode = self->mode;
+    out->f_d = self->f_d_last;
+    out->f_n = self->f_n;
+    out->voltage = self->voltage;
+    for (uint32_t k = 0; k < SG_SERVO_BOXES; k++) {
+        for (int a = 0; a < 6; a++) { out->ft[k][a] = self->box[k].wrench[a] - self->tare[k][a]; }
+        out->ft_arrival_us[k] = self->box[k].arrival_us;
+        out->ft_seen[k] = self->box[k].stats.records > 0;
+        out->ft_status[k] = self->box[k].status;
+        out->box[k] = self->box[k].stats;
+        out->window_arrival_us[k] = self->windows[k] ? self->last_window[k].arrival_us : 0u;
+        out->windows[k] = self->windows[k];
+    }
+    for (uint32_t i = 0; i < SG_SERVO_LINKS; i++) {
+        out->link_up[i] = self->link_up[i];
+        out->link_open[i] = self->link_open[i];
+        out->link_failures[i] = self->link_failures[i];
+        out->decoder[i] = self->decoder[i];
+    }
+    out->rearms = self->rearms;
+    out->tick_overflow = self->tick_overflow;
+    out->window_overflow = self->window_overflow;
+    out->frame_overflow = self->frame_overflow;
+    out->tx_overflow = self->tx_overflow;
+    out->gripper_state = self->gripper_state;
+    if (self->rt != NULL) {
+        out->realtime = self->rt->realtime;
+        out->memory_locked = self->rt->memory_locked;
+        out->realtime_errno = self->rt->realtime_errno;
+        out->mlock_errno = self->rt->mlock_errno;
+        out->running = (uint8_t)(self->rt->running != 0);
+    }
+    unlock(self);
+}
+
+/* ---------------------------------------------------------------------------------------------------- */
+/* real time                                                                                            */
+
+uint64_t sg_servo_monotonic_us(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (uint64_t)ts.tv_sec * 1000000u + (uint64_t)ts.tv_nsec / 1000u;
+}
+
+static struct timespec to_timespec(uint64_t us)
+{
+    struct timespec ts;
+    ts.tv_sec = (time_t)(us / 1000000u);
+    ts.tv_nsec = (long)(us % 1000000u) * 1000L;
+    return ts;
+}
+
+static void set_nonblocking(int fd)
+{
+    if (fd >= 0) { (void)fcntl(fd, F_SETFL, fcntl(fd, F_GETFL) | O_NONBLOCK); }
+}
+
+/// Reads everything a serial link has now; marks it failed on EOF, EIO or a hang-up.
+static void read_link(sg_servo_t *self, uint32_t link, uint64_t now_us)
+{
+    struct sg_servo_rt *rt = self->rt;
+    uint8_t buf[READ_CHUNK];
+    for (;;) {
+        const int fd = rt->fd[link];
+        if (fd < 0) { return; }
+        const ssize_t n = read(fd, buf, sizeof buf);
+        if (n > 0) {
+            pthread_mutex_lock(&rt->mutex);
+            feed_serial_locked(self, link, buf, (size_t)n, now_us);
+            pthread_mutex_unlock(&rt->mutex);
+            if ((size_t)n < sizeof buf) { return; }
+            continue;
+        }
+        if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR)) { return; }
+        // 0 (the other side closed) or EIO (a pty whose device went away): the cable is out
+        pthread_mutex_lock(&rt->mutex);
+        link_failed_locked(self, link);
+        pthread_mutex_unlock(&rt->mutex);
+        return;
+    }
+}
+
+static void read_box(sg_servo_t *self, uint32_t box, uint64_t now_us)
+{
+    uint8_t buf[40 * RDT_RECORD + 4];
+    for (;;) {
+        const ssize_t n = recv(self->rt->ft_fd[box], buf, sizeof buf, MSG_DONTWAIT);
+        if (n < 0) { return; }  // EAGAIN, or ICMP refused (the box is not there: stale, as it should be)
+        sg_servo_feed_ft(self, box, buf, (size_t)n, now_us);
+    }
+}
+
+/// Writes what is queued for each link (a link that fails here is marked like a failed read).
+static void write_links(sg_servo_t *self)
+{
+    struct sg_servo_rt *rt = self->rt;
+    uint8_t buf[SG_SERVO_TX_BYTES];
+    for (uint32_t link = 0; link < SG_SERVO_LINKS; link++) {
+        if (rt->fd[link] < 0) { continue; }
+        pthread_mutex_lock(&rt->mutex);
+        const int up = self->link_up[link];
+        const size_t n = up ? take_locked(self, link, buf, sizeof buf) : 0u;
+        pthread_mutex_unlock(&rt->mutex);
+        size_t off = 0;
+        while (off < n) {
+            const ssize_t w = write(rt->fd[link], buf + off, n - off);
+            if (w > 0) {
+                off += (size_t)w;
+            } else if (w < 0 && errno == EINTR) {
+                continue;
+            } else if (w < 0 && (errno == EAGAIN || errno == EWOULDBLOCK)) {
+                pthread_mutex_lock(&rt->mutex);
+                self->tx_overflow++;  // the device does not take bytes: what is left is dropped, counted
+                pthread_mutex_unlock(&rt->mutex);
+                break;
+            } else {
+                pthread_mutex_lock(&rt->mutex);
+                link_failed_locked(self, link);
+                pthread_mutex_unlock(&rt->mutex);
+                break;
+            }
+        }
+    }
+}
+
+/// Installs fds handed over by sg_servo_set_fd (the thread is the only one that closes fds).
+static void install_fds(sg_servo_t *self)
+{
+    struct sg_servo_rt *rt = self->rt;
+    pthread_mutex_lock(&rt->mutex);
+    for (uint32_t link = 0; link < SG_SERVO_LINKS; link++) {
+        if (rt->pending_fd[link] == -2) { continue; }
+        if (rt->fd[link] >= 0) { close(rt->fd[link]); }
+        rt->fd[link] = rt->pending_fd[link];
+        rt->pending_fd[link] = -2;
+        self->link_open[link] = rt->fd[link] >= 0;
+        sg_proto_decoder_t keep = self->decoder[link];
+        sg_proto_decoder_init(&self->decoder[link]);
+        // keep the counters across a re-plug (they count what was dropped), only the buffer restarts
+        self->decoder[link].frames = keep.frames;
+        self->decoder[link].crc_errors = keep.crc_errors;
+        self->decoder[link].cobs_errors = keep.cobs_errors;
+        self->decoder[link].length_errors = keep.length_errors;
+        self->decoder[link].oversize = keep.oversize;
+        self->decoder[link].unknown_id = keep.unknown_id;
+        if (rt->fd[link] >= 0) {
+            self->link_up[link] = 1;
+            if (link == SG_SERVO_GRIPPER && self->mode == SG_SERVO_FORCE) {
+                self->rearm_pending = 1;
+                sg_force_pi_reset(&self->pi);
+            }
+        }
+    }
+    pthread_mutex_unlock(&rt->mutex);
+}
+
+/// Services reads (and queued writes) until `until_us`.
+static void service_io(sg_servo_t *self, uint64_t until_us)
+{
+    struct sg_servo_rt *rt = self->rt;
+    for (;;) {
+        install_fds(self);
+        struct pollfd p[SG_SERVO_LINKS + SG_SERVO_BOXES + 1];
+        int kind[SG_SERVO_LINKS + SG_SERVO_BOXES + 1];
+        nfds_t n = 0;
+        pthread_mutex_lock(&rt->mutex);
+        for (uint32_t link = 0; link < SG_SERVO_LINKS; link++) {
+            if (rt->fd[link] >= 0 && self->link_up[link]) {
+                p[n].fd = rt->fd[link];
+                p[n].events = POLLIN;
+                kind[n++] = (int)link;
+            }
+        }
+        pthread_mutex_unlock(&rt->mutex);
+        for (uint32_t box = 0; box < SG_SERVO_BOXES; box++) {
+            if (rt->ft_fd[box] >= 0) {
+                p[n].fd = rt->ft_fd[box];
+                p[n].events = POLLIN;
+                kind[n++] = 10 + (int)box;
+            }
+        }
+        p[n].fd = rt->wake[0];
+        p[n].events = POLLIN;
+        kind[n++] = 20;
+        const uint64_t now = sg_servo_monotonic_us();
+        if (now >= until_us || !rt->running) { return; }
+        const struct timespec left = to_timespec(until_us - now);
+        const int ready = ppoll(p, n, &left, NULL);
+        if (ready <= 0) { continue; }  // timeout (loop ends above) or EINTR
+        const uint64_t stamp = sg_servo_monotonic_us();
+        for (nfds_t i = 0; i < n; i++) {
+            if (p[i].revents == 0) { continue; }
+            if (kind[i] < 10) {
+                read_link(self, (uint32_t)kind[i], stamp);
+            } else if (kind[i] < 20) {
+                read_box(self, (uint32_t)(kind[i] - 10), stamp);
+            } else {
+                uint8_t drain[64];
+                while (read(rt->wake[0], drain, sizeof drain) > 0) {}
+                write_links(self);
+            }
+        }
+    }
+}
+
+static void *servo_main(void *arg)
+{
+    sg_servo_t *self = arg;
+    struct sg_servo_rt *rt = self->rt;
+    (void)prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);  // a normal thread's 50 µs slack is a period's 2.5 %
+    const uint64_t period = self->cfg.period_us;
+    uint64_t deadline = sg_servo_monotonic_us() + period;
+    while (rt->running) {
+        service_io(self, deadline > GUARD_US ? deadline - GUARD_US : deadline);
+        const struct timespec due = to_timespec(deadline);
+        while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &due, NULL) == EINTR) {}
+        const uint64_t now = sg_servo_monotonic_us();
+        for (uint32_t link = 0; link < SG_SERVO_LINKS; link++) {
+            if (self->link_up[link]) { read_link(self, link, now); }
+        }
+        for (uint32_t box = 0; box < SG_SERVO_BOXES; box++) {
+            if (rt->ft_fd[box] >= 0) { read_box(self, box, now); }
+        }
+        pthread_mutex_lock(&rt->mutex);
+        tick_locked(self, now, deadline);
+        pthread_mutex_unlock(&rt->mutex);
+        write_links(self);
+        deadline += period;
+        const uint64_t after = sg_servo_monotonic_us();
+        if (after > deadline + period) {  // more than a period behind: no burst of catch-up ticks
+            const uint64_t skip = (after - deadline) / period;
+            pthread_mutex_lock(&rt->mutex);
+            self->skipped_periods += skip;
+            pthread_mutex_unlock(&rt->mutex);
+            deadline += skip * period;
+        }
+    }
+    return NULL;
+}
+
+sg_status_t sg_servo_start(sg_servo_t *self, int gripper_fd, int velsense1_fd, int velsense2_fd, int ft1_fd,
+                           int ft2_fd)
+{
+    if (self == NULL) { return SG_ERR_NULL; }
+    if (self->rt != NULL) { return SG_ERR_STATE; }
+    struct sg_servo_rt *rt = calloc(1, sizeof *rt);
+    if (rt == NULL) { return SG_ERR_RANGE; }
+    const int fds[SG_SERVO_LINKS] = {gripper_fd, velsense1_fd, velsense2_fd};
+    for (uint32_t i = 0; i < SG_SERVO_LINKS; i++) {
+        rt->fd[i] = fds[i];
+        rt->pending_fd[i] = -2;
+        set_nonblocking(fds[i]);
+        self->link_open[i] = fds[i] >= 0;
+        self->link_up[i] = 1;
+    }
+    rt->ft_fd[0] = ft1_fd;
+    rt->ft_fd[1] = ft2_fd;
+    set_nonblocking(ft1_fd);
+    set_nonblocking(ft2_fd);
+    if (pipe(rt->wake) != 0) {
+        free(rt);
+        return SG_ERR_RANGE;
+    }
+    set_nonblocking(rt->wake[0]);
+    set_nonblocking(rt->wake[1]);
+    pthread_mutexattr_t ma;
+    pthread_mutexattr_init(&ma);
+    (void)pthread_mutexattr_setprotocol(&ma, PTHREAD_PRIO_INHERIT);  // a Python caller never blocks the loop long
+    pthread_mutex_init(&rt->mutex, &ma);
+    pthread_mutexattr_destroy(&ma);
+    pthread_cond_init(&rt->windows_cond, NULL);
+    if (self->cfg.lock_memory) {
+        if (mlockall(MCL_CURRENT | MCL_FUTURE) == 0) {
+            rt->memory_locked = 1;
+        } else {
+            rt->mlock_errno = errno;
+        }
+    }
+    rt->running = 1;
+    self->rt = rt;
+    pthread_attr_t attr;
+    pthread_attr_init(&attr);
+    int started = pthread_create(&rt->thread, &attr, servo_main, self);
+    pthread_attr_destroy(&attr);
+    if (started != 0) {
+        self->rt = NULL;
+        if (rt->memory_locked) { munlockall(); }
+        close(rt->wake[0]);
+        close(rt->wake[1]);
+        pthread_mutex_destroy(&rt->mutex);
+        pthread_cond_destroy(&rt->windows_cond);
+        free(rt);
+        return SG_ERR_RANGE;
+    }
+    if (self->cfg.priority > 0) {
+        struct sched_param sp;
+        memset(&sp, 0, sizeof sp);
+        sp.sched_priority = self->cfg.priority;
+        const int err = pthread_setschedparam(rt->thread, SCHED_FIFO, &sp);
+        pthread_mutex_lock(&rt->mutex);
+        rt->realtime = err == 0;
+        rt->realtime_errno = err;
+        pthread_mutex_unlock(&rt->mutex);
+    }
+    return SG_OK;
+}
+
+sg_status_t sg_servo_set_fd(sg_servo_t *self, uint32_t link, int fd)
+{
+    if (self == NULL || self->rt == NULL) { return SG_ERR_STATE; }
+    if (link >= SG_SERVO_LINKS) { return SG_ERR_RANGE; }
+    set_nonblocking(fd);
+    pthread_mutex_lock(&self->rt->mutex);
+    if (self->rt->pending_fd[link] >= 0) { close(self->rt->pending_fd[link]); }  // never installed
+    self->rt->pending_fd[link] = fd;
+    pthread_mutex_unlock(&self->rt->mutex);
+    const uint8_t one = 1;
+    (void)!write(self->rt->wake[1], &one, 1);
+    return SG_OK;
+}
+
+uint64_t sg_servo_wait_windows(sg_servo_t *self, uint64_t seen, uint32_t timeout_us)
+{
+    if (self == NULL) { return 0; }
+    if (self->rt == NULL) { return self->windows[0] + self->windows[1]; }
+    struct sg_servo_rt *rt = self->rt;
+    struct timespec until;
+    clock_gettime(CLOCK_REALTIME, &until);  // pthread_cond_timedwait's default clock
+    const uint64_t ns = (uint64_t)until.tv_nsec + (uint64_t)timeout_us * 1000u;
+    until.tv_sec += (time_t)(ns / 1000000000u);
+    until.tv_nsec = (long)(ns % 1000000000u);
+    pthread_mutex_lock(&rt->mutex);
+    while (self->windows[0] + self->windows[1] <= seen && rt->running) {
+        if (pthread_cond_timedwait(&rt->windows_cond, &rt->mutex, &until) == ETIMEDOUT) { break; }
+    }
+    const uint64_t n = self->windows[0] + self->windows[1];
+    pthread_mutex_unlock(&rt->mutex);
+    return n;
+}
+
+void sg_servo_stop(sg_servo_t *self)
+{
+    if (self == NULL || self->rt == NULL) { return; }
+    struct sg_servo_rt *rt = self->rt;
+    rt->running = 0;
+    const uint8_t one = 1;
+    (void)!write(rt->wake[1], &one, 1);
+    pthread_join(rt->thread, NULL);
+    pthread_mutex_lock(&rt->mutex);
+    pthread_cond_broadcast(&rt->windows_cond);
+    pthread_mutex_unlock(&rt->mutex);
+    for (uint32_t i = 0; i < SG_SERVO_LINKS; i++) {
+        if (rt->fd[i] >= 0) { close(rt->fd[i]); }
+        if (rt->pending_fd[i] >= 0) { close(rt->pending_fd[i]); }
+    }
+    for (uint32_t k = 0; k < SG_SERVO_BOXES; k++) {
+        if (rt->ft_fd[k] >= 0) { close(rt->ft_fd[k]); }
+    }
+    close(rt->wake[0]);
+    close(rt->wake[1]);
+    if (rt->memory_locked) { munlockall(); }
+    self->rt = NULL;
+    pthread_mutex_destroy(&rt->mutex);
+    pthread_cond_destroy(&rt->windows_cond);
+    free(rt);
+    for (uint32_t i = 0; i < SG_SERVO_LINKS; i++) { self->link_open[i] = 0; }
+}
