@@ -115,13 +115,14 @@ void sg_servo_default_config(sg_servo_config_t *cfg)
     cfg->counts_per_torque = 1.0e6f;
     cfg->priority = 80;
     cfg->lock_memory = 1;
+    cfg->spin_us = 100u;
 }
 
 sg_status_t sg_servo_init(sg_servo_t *self, const sg_servo_config_t *cfg)
 {
     if (self == NULL || cfg == NULL) { return SG_ERR_NULL; }
     if (cfg->period_us < 500u || cfg->period_us > 10000u || cfg->supervisor.ft_max_age_us == 0u ||
-        cfg->priority < 0 || cfg->priority > 99) {
+        cfg->priority < 0 || cfg->priority > 99 || cfg->spin_us > cfg->period_us / 2u) {
         return SG_ERR_RANGE;
     }
     if (!isfinite(cfg->counts_per_force) || !isfinite(cfg->counts_per_torque) ||
@@ -602,7 +603,16 @@ static void set_nonblocking(int fd)
     if (fd >= 0) { (void)fcntl(fd, F_SETFL, fcntl(fd, F_GETFL) | O_NONBLOCK); }
 }
 
-/// Reads everything a serial link has now; marks it failed on EOF, EIO or a hang-up.
+static void mark_failed(sg_servo_t *self, uint32_t link)
+{
+    pthread_mutex_lock(&self->rt->mutex);
+    link_failed_locked(self, link);
+    pthread_mutex_unlock(&self->rt->mutex);
+}
+
+/// Reads everything a serial link has now; marks it failed on EIO (a pty or USB device that went away).
+/// A read of 0 bytes is no data, not an end: a terminal set up with VMIN = 0 (as pyserial leaves it) says
+/// "nothing now" that way; a hang-up shows as EIO or as POLLHUP from ppoll.
 static void read_link(sg_servo_t *self, uint32_t link, uint64_t now_us)
 {
     struct sg_servo_rt *rt = self->rt;
@@ -618,11 +628,8 @@ static void read_link(sg_servo_t *self, uint32_t link, uint64_t now_us)
             if ((size_t)n < sizeof buf) { return; }
             continue;
         }
-        if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR)) { return; }
-        // 0 (the other side closed) or EIO (a pty whose device went away): the cable is out
-        pthread_mutex_lock(&rt->mutex);
-        link_failed_locked(self, link);
-        pthread_mutex_unlock(&rt->mutex);
+        if (n == 0 || errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR) { return; }
+        mark_failed(self, link);
         return;
     }
 }
@@ -739,6 +746,7 @@ static void service_io(sg_servo_t *self, uint64_t until_us)
             if (p[i].revents == 0) { continue; }
             if (kind[i] < 10) {
                 read_link(self, (uint32_t)kind[i], stamp);
+                if (p[i].revents & (POLLHUP | POLLERR | POLLNVAL)) { mark_failed(self, (uint32_t)kind[i]); }
             } else if (kind[i] < 20) {
                 read_box(self, (uint32_t)(kind[i] - 10), stamp);
             } else {
@@ -759,8 +767,12 @@ static void *servo_main(void *arg)
     uint64_t deadline = sg_servo_monotonic_us() + period;
     while (rt->running) {
         service_io(self, deadline > GUARD_US ? deadline - GUARD_US : deadline);
-        const struct timespec due = to_timespec(deadline);
+        // sleep to just before the deadline, then spin to it when the thread runs SCHED_FIFO (a timer
+        // wake-up on a virtual machine comes up to ~150 µs late at p99; the spin takes that off)
+        const uint64_t spin = rt->realtime ? self->cfg.spin_us : 0u;
+        const struct timespec due = to_timespec(deadline > spin ? deadline - spin : deadline);
         while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &due, NULL) == EINTR) {}
+        while (spin > 0 && sg_servo_monotonic_us() < deadline) {}
         const uint64_t now = sg_servo_monotonic_us();
         for (uint32_t link = 0; link < SG_SERVO_LINKS; link++) {
             if (self->link_up[link]) { read_link(self, link, now); }
@@ -893,6 +905,8 @@ void sg_servo_stop(sg_servo_t *self)
     const uint8_t one = 1;
     (void)!write(rt->wake[1], &one, 1);
     pthread_join(rt->thread, NULL);
+    install_fds(self);
+    write_links(self);  // what was queued last (a DISARM) still goes out
     pthread_mutex_lock(&rt->mutex);
     pthread_cond_broadcast(&rt->windows_cond);
     pthread_mutex_unlock(&rt->mutex);

@@ -109,6 +109,8 @@ typedef struct sg_servo_config {
     float counts_per_torque;         ///< Net F/T counts per N·m, > 0 (cfgcpt)
     int32_t priority;                ///< real time: SCHED_FIFO priority 1..99 to ask for, 0: do not ask
     uint8_t lock_memory;             ///< real time: 1 to mlockall (undone at stop)
+    uint32_t spin_us;                ///< real time, SCHED_FIFO only: sleep to this long before a deadline, then
+                                     ///< spin to it, µs, ≤ period/2 (100: 10 % of a core at 1 kHz)
 } sg_servo_config_t;
 
 /// One period, as the drain returns it.
@@ -242,7 +244,8 @@ typedef struct sg_servo {
     struct sg_servo_rt *rt;          ///< the real-time thread, NULL in lockstep
 } sg_servo_t;
 
-/// Defaults: 500 Hz, core_c's paper gains, 50 ms / 45 N supervisor, 1e6 counts per N and N·m, SCHED_FIFO 80.
+/// Defaults: 500 Hz, core_c's paper gains, 50 ms / 45 N supervisor, 1e6 counts per N and N·m, SCHED_FIFO 80,
+/// mlockall, 100 µs spin.
 void sg_servo_default_config(sg_servo_config_t *cfg);
 
 /// Validates cfg (period, counts, supervisor; the PI and setpoint through core_c) and resets self. Returns

@@ -27,6 +27,23 @@ void sg_servo_lockstep_init(sg_servo_lockstep_t *self, const struct sg_plant_gri
 {
     self->ft_seq = plant->ft_count;
     self->rdt_seq = 1u;
+    self->tick_due = 0;
+}
+
+static void tick_and_send(sg_servo_t *servo, struct sg_plant_gripper *plant)
+{
+    uint8_t buf[BYTES];
+    size_t n;
+    const uint64_t now = plant->board.time_us;
+    sg_servo_tick(servo, now, now);
+    while ((n = sg_servo_take_tx(servo, SG_SERVO_GRIPPER, buf, sizeof buf)) > 0) {
+        (void)sg_plant_gripper_host_write(plant, buf, n);
+    }
+    for (uint32_t finger = 0; finger < 2; finger++) {
+        while ((n = sg_servo_take_tx(servo, SG_SERVO_VELSENSE1 + finger, buf, sizeof buf)) > 0) {
+            if (plant->has_velsense) { (void)sg_plant_gripper_velsense_write(plant, finger, buf, n); }
+        }
+    }
 }
 
 /// N or N·m → int32 counts as a box encodes them (rounded, saturated, NaN → 0).
@@ -39,6 +56,14 @@ static int32_t to_counts(float value, float per)
     return (int32_t)lrint(c);
 }
 
+void sg_servo_lockstep_complete(sg_servo_lockstep_t *self, sg_servo_t *servo, struct sg_plant_gripper *plant)
+{
+    if (self->tick_due) {
+        tick_and_send(servo, plant);
+        self->tick_due = 0;
+    }
+}
+
 int64_t sg_servo_lockstep_run(sg_servo_lockstep_t *self, sg_servo_t *servo, struct sg_plant_gripper *plant,
                               uint32_t max_us, uint8_t stop_on_window)
 {
@@ -46,6 +71,7 @@ int64_t sg_servo_lockstep_run(sg_servo_lockstep_t *self, sg_servo_t *servo, stru
     uint64_t advanced = 0;
     uint8_t buf[BYTES];
     sg_plant_ft_sample_t samples[SAMPLES];
+    sg_servo_lockstep_complete(self, servo, plant);
     do {
         const uint64_t windows = servo->windows[0] + servo->windows[1];
         if (sg_plant_gripper_run(plant, period) != 0) { return -1; }
@@ -79,16 +105,11 @@ int64_t sg_servo_lockstep_run(sg_servo_lockstep_t *self, sg_servo_t *servo, stru
             }
             self->ft_seq = samples[got - 1u].seq + 1u;
         }
-        sg_servo_tick(servo, now, now);
-        while ((n = sg_servo_take_tx(servo, SG_SERVO_GRIPPER, buf, sizeof buf)) > 0) {
-            (void)sg_plant_gripper_host_write(plant, buf, n);
+        if (stop_on_window && servo->windows[0] + servo->windows[1] != windows) {
+            self->tick_due = 1;
+            break;
         }
-        for (uint32_t finger = 0; finger < 2; finger++) {
-            while ((n = sg_servo_take_tx(servo, SG_SERVO_VELSENSE1 + finger, buf, sizeof buf)) > 0) {
-                if (plant->has_velsense) { (void)sg_plant_gripper_velsense_write(plant, finger, buf, n); }
-            }
-        }
-        if (stop_on_window && servo->windows[0] + servo->windows[1] != windows) { break; }
+        tick_and_send(servo, plant);
     } while (advanced + period <= max_us);
     return (int64_t)advanced;
 }

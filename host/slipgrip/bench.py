@@ -94,20 +94,22 @@ VELSENSE_PERIOD_P99_MS = 1.0
 
 
 def velsense_period(seconds: float = 3.0, runs: int = 3) -> tuple[dict[str, float], list[str], bool]:
-    """Arrival-period error of VELSENSE_TELEMETRY from a virtual device over its pty, in real time: the
-    median over `runs` runs of each run's median and p99 (one scheduling hiccup of the shared machine
-    should not decide the figure)."""
-    from slipgrip.devices import SerialLink, VelSenseDevice
+    """Arrival-period error of VELSENSE_TELEMETRY from a virtual device over its pty, stamped on arrival by
+    the host servo's C thread (as the session sees windows): the median over `runs` runs of each run's
+    median and p99."""
+    from slipgrip.control.servo import Servo, ServoConfig, open_raw
     from slipgrip.sim.virtual import VirtualDevice
 
     medians, p99s = [], []
     for _ in range(runs):
-        arrivals: list[float] = []
         with VirtualDevice("velsense") as vd:
-            dev = VelSenseDevice(SerialLink(vd.port))
-            dev.link.add_listener(lambda t, m: arrivals.append(t) if m.name == "velsense_telemetry" else None)
-            time.sleep(seconds)
-            dev.close()
+            servo = Servo(ServoConfig(priority=0, lock_memory=False))
+            servo.start(velsense_fds=(open_raw(vd.port), -1))
+            try:
+                time.sleep(seconds)
+                arrivals = [w.arrival for w in servo.windows(0)]
+            finally:
+                servo.stop()
         err = np.abs(np.diff(np.array(arrivals[5:])) - 1.0 / 120.0) * 1e3
         medians.append(float(np.median(err)))
         p99s.append(float(np.percentile(err, 99)))
@@ -150,28 +152,41 @@ def simulation_speed(quick: bool = False) -> tuple[dict[str, float], list[str], 
             ok)
 
 
-#: Goal of the real-time grasp-force loop: |period error| p99, µs (reported, not enforced: a shared machine's
-#: load decides it as much as the code does).
-LOOP_JITTER_P99_US = 200.0
+#: Goal of the real-time grasp-force loop: |period error| p99, µs, from the C servo's own tick stamps
+LOOP_JITTER_P99_US = 100.0
+
+
+def _busy_core():
+    """A process that keeps one core busy (the loaded figure): a plain spin, no extra package needed."""
+    import subprocess
+    return subprocess.Popen([sys.executable, "-c", "while True: pass"])
 
 
 def loop_jitter(seconds: float = 3.0) -> tuple[dict[str, float], list[str], bool]:
-    """Period error of the host's grasp-force loop at 500 Hz and 1 kHz, in real time against the virtual
-    plant served by another process (gripper pty, two Net F/T, two velocity sensors), grasping at 5 N."""
+    """Period error of the host servo's grasp-force loop (C thread) at 500 Hz and 1 kHz, from its own tick
+    stamps, against the virtual plant served by another process (gripper pty, two Net F/T, two velocity
+    sensors), grasping at 5 N; and at 1 kHz again with one core kept busy by a third process."""
     from slipgrip.session import Gripper, SessionConfig
     from slipgrip.sim.virtual import ServedPlant
 
     out: dict[str, float] = {}
     lines = []
-    with ServedPlant(seconds=8 * seconds + 60) as served:
-        for period, label in ((0.002, "500hz"), (0.001, "1khz")):
-            with Gripper.open(served.gripper, served.ft, served.velsense,
-                              config=SessionConfig(period=period, on_exit="release", realtime_priority=True)) as g:
-                g.grasp(5.0)
-                first = len(g.rt.tick_times)
-                g.run(seconds)
-                ticks = np.array(list(g.rt.tick_times)[first:])
-                out["loop.realtime_priority"] = float(g.rt.realtime)
+    with ServedPlant(seconds=12 * seconds + 60) as served:
+        for period, label, loaded in ((0.002, "500hz", False), (0.001, "1khz", False), (0.001, "1khz_loaded", True)):
+            busy = _busy_core() if loaded else None
+            try:
+                with Gripper.open(served.gripper, served.ft, served.velsense,
+                                  config=SessionConfig(period=period, on_exit="release", realtime_priority=True)) as g:
+                    g.grasp(5.0)
+                    first = len(g.state.log)
+                    g.run(seconds)
+                    ticks = np.array([row[0] for row in g.state.log[first:]])
+                    out["loop.realtime_priority"] = float(g.rt.realtime_priority)
+                    out[f"loop.ticks_late_{label}"] = float(g.servo.snapshot().late_ticks)
+            finally:
+                if busy is not None:
+                    busy.kill()
+                    busy.wait()
             err = np.abs(np.diff(ticks) - period) * 1e6
             out[f"loop.jitter_p50_us_{label}"] = float(np.median(err))
             out[f"loop.jitter_p99_us_{label}"] = float(np.percentile(err, 99))

@@ -142,10 +142,16 @@ class Decoder:
             got = lib.sg_proto_decoder_push(self._c, view + pos, total - pos, self._used, self._frame)
             pos += self._used[0]
             if got == lib.SG_PROTO_FRAME:  # refused frames (unknown id, wrong length) are counted only
-                yield self._message(self._frame)
+                yield self.message(self._frame)
 
     @staticmethod
-    def _message(frame) -> Message:
+    def name_of(frame) -> str:
+        """The message name of a validated sg_proto_frame_t."""
+        return _BY_ID[frame.id].name
+
+    @staticmethod
+    def message(frame) -> Message:
+        """The Message of a validated sg_proto_frame_t (from this decoder or the host servo's rings)."""
         mt = _BY_ID[frame.id]
         msg = ffi.new(f"{mt.c_type} *")
         if lib.sg_proto_decode(frame, msg, ffi.sizeof(mt.c_type)) != lib.SG_OK:

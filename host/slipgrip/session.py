@@ -18,13 +18,43 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from slipgrip.control.force_loop import ForceLoop, grasp_force
 from slipgrip.control.frames import average_in_middle, planar_wrench
 from slipgrip.control.linear_slip import LinearSlip
 from slipgrip.control.rotational_slip import Hinge, RotationalSlip
 from slipgrip.control.runtime import LockstepRuntime
+from slipgrip.control.servo import FLAGS, FORCE, IDLE
 from slipgrip.control.slip_avoidance import ContactEstimate, SlipAvoidance
 from slipgrip.estimation import estimate_friction, estimate_radius
+
+OPEN_LOOP, NO_COMMAND, LINK_DOWN = FLAGS["open_loop"], FLAGS["no_command"], FLAGS["link_down"]
+
+
+def _ft_reason(flags: int) -> str:
+    """Which box and why, from the servo's supervisor flags."""
+    out = []
+    for k in (1, 2):
+        if flags & FLAGS[f"ft{k}_never"]:
+            out.append(f"box {k} never answered")
+        elif flags & FLAGS[f"ft{k}_stale"]:
+            out.append(f"box {k} silent")
+        if flags & FLAGS[f"ft{k}_status"]:
+            out.append(f"box {k} reports an error")
+        if flags & FLAGS[f"ft{k}_saturated"]:
+            out.append(f"box {k} saturated")
+    return ", ".join(out) or "?"
+
+
+@dataclass
+class Readings:
+    """The newest tick of the servo: wrench per finger (2, 6) in {S1}, {S2} (tare removed, N, N·m), its time
+    (s), the grasp force (N), the supervisor's flags and each box's record age (s, −1: never)."""
+
+    ft: np.ndarray
+    time: float
+    f_n: float
+    flags: int
+    ft_age: np.ndarray
+    gripper: object = None  # newest gripper telemetry (slipgrip.protocol.Message), None before any
 
 
 @dataclass(frozen=True)
@@ -62,14 +92,18 @@ class Session:
 
 
 class Gripper:
+    """See the module docstring. `runtime` is a LockstepRuntime or a RealtimeRuntime: either way the
+    grasp-force loop is the host servo in C (slipgrip.control.servo); this object sets its target, reads its
+    ticks and steps the slip controllers once per pair of velocity windows with the boards' own dt."""
+
     def __init__(self, runtime, config: SessionConfig | None = None, log_path=None,
                  metadata: dict | None = None) -> None:
-        from slipgrip.control.force_loop import ForceLoopConfig
-        from slipgrip.core import ForcePIConfig
-
         self.rt = runtime
         self.config = config or SessionConfig()
-        self.loop = ForceLoop(ForceLoopConfig(pi=ForcePIConfig(dt=self.config.period)))
+        if abs(self.rt.period - self.config.period) > 1e-9:
+            raise ValueError(f"the runtime's servo runs at {self.rt.period} s, the session asks for "
+                             f"{self.config.period} s")
+        self.servo = runtime.servo
         self.recorder = None
         if log_path is not None:
             from slipgrip.recording import Recorder
@@ -83,11 +117,18 @@ class Gripper:
         self._controller = None
         self._armed = False
         self._grasping = False
-        self.readings = None
+        self.readings: Readings | None = None
         self._low_since = None
         self._last_telemetry = None
         self._ft_stale = False
         self._link_down_since: float | None = None
+        self._rearms = 0
+        self._pending: list[list] = [[], []]   # velocity windows per finger not yet given to a controller
+        self._last_window_arrival = [-1.0, -1.0]
+        self._window_rows: list | None = None  # estimate_contact collects (t, ft, v) per window pair here
+        self.pairs = 0                          # controller steps (pairs of windows)
+        for note in getattr(runtime, "notes", []):
+            self._event("info", note)
 
     # -- opening -------------------------------------------------------------------------------
     @classmethod
@@ -98,33 +139,54 @@ class Gripper:
         `overrides` change the object (sg_plant_object_config_t fields, e.g. {"cog": (0.0, 0.04)})."""
         import dataclasses
 
+        from slipgrip.control.servo import ServoConfig
         from slipgrip.experiments.step_response import AlignedPlants
         from slipgrip.sim.objects import grasp_object
 
+        config = config or SessionConfig()
         plants = plants or AlignedPlants()
         plant = plants.new(dataclasses.replace(grasp_object(obj), seed=seed))
-        return cls(LockstepRuntime(plant, obj=obj, overrides=overrides), config, log_path,
+        servo = ServoConfig(period=config.period, ft_max_age=config.ft_max_age, max_force=config.max_force,
+                            priority=0, lock_memory=False)
+        return cls(LockstepRuntime(plant, obj=obj, overrides=overrides, config=servo), config, log_path,
                    {"runtime": "lockstep", "object": obj, "seed": seed})
 
     @classmethod
     def open(cls, gripper: str, ft: list[str], velsense: list[str] = (), robot=None,
              config: SessionConfig | None = None, log_path=None) -> "Gripper":
         """A real-time session on devices: gripper URL (serial://…), two netft:// URLs, the two velocity-sensor
-        URLs (needed by the slip controllers) and a Robot (default: a SimulatedRobot that only keeps time)."""
+        URLs (needed by the slip controllers) and a Robot (default: a SimulatedRobot that only keeps time).
+        The devices are opened and configured here, then handed to the servo thread (C)."""
         from slipgrip.control.runtime import RealtimeRuntime
+        from slipgrip.control.servo import ServoConfig
         from slipgrip.devices import NetFTClient, open_device
 
         if len(ft) != 2:
             raise ValueError(f"need two F/T sensors (one per finger), got {len(ft)}")
         if len(velsense) not in (0, 2):
             raise ValueError(f"need zero or two velocity sensors, got {len(velsense)}")
-        g = open_device(gripper, "gripper")
-        clients = [NetFTClient(u) for u in ft]
-        for c in clients:
-            c.start()
-        vs = [open_device(u, "velsense") for u in velsense]
-        priority = (config or SessionConfig()).realtime_priority
-        return cls(RealtimeRuntime(g, clients, vs, robot, priority=priority), config, log_path,
+        config = config or SessionConfig()
+        opened: list = []
+        try:
+            g = open_device(gripper, "gripper")
+            opened.append(g)
+            clients = []
+            for u in ft:
+                clients.append(NetFTClient(u))
+                opened.append(clients[-1])
+                clients[-1].start()
+            vs = []
+            for u in velsense:
+                vs.append(open_device(u, "velsense"))
+                opened.append(vs[-1])
+            servo = ServoConfig(period=config.period, ft_max_age=config.ft_max_age, max_force=config.max_force,
+                                priority=80 if config.realtime_priority else 0, lock_memory=config.realtime_priority)
+            rt = RealtimeRuntime(g, clients, vs, robot, servo)
+        except BaseException:
+            for dev in reversed(opened):
+                dev.close()
+            raise
+        return cls(rt, config, log_path,
                    {"runtime": "realtime", "gripper": gripper, "ft": ",".join(ft), "velsense": ",".join(velsense)})
 
     def __enter__(self) -> "Gripper":
@@ -143,7 +205,8 @@ class Gripper:
         try:
             if self._armed and self._grasping and self.config.on_exit == "hold":
                 f_safe = min(max(self.f_d, self.config.f_min), self.config.max_force)
-                self._controller, self.mode, self.f_d = None, "exit-hold", f_safe
+                self._controller, self.mode = None, "exit-hold"
+                self._set_force(f_safe)
                 self.run(0.1)  # settle at the safe force before the firmware's watchdog takes over
                 self._event("exit", f"session closed{why}: holding at {f_safe:.2f} N; the gripper's watchdog "
                                     f"keeps the last voltage within its hold_v_max")
@@ -166,118 +229,182 @@ class Gripper:
         if self.recorder is not None:
             self.recorder.write("/events", self.rt.now(), kind=kind, text=text)
 
-    def _tick(self) -> None:
-        r = self.readings = self.rt.read()
+    def _set_force(self, f_d: float) -> None:
+        """The grasp force the servo controls to from now on (N; the servo clamps to ±max_force)."""
+        self.f_d = f_d
+        if self._armed:
+            self.servo.set_target(FORCE, f_d)
+
+    def _step(self, limit: float) -> None:
+        """Lets up to `limit` s pass (until the next velocity window), then takes in what the servo did."""
+        self.rt.advance(limit)
+        self.rt.pump.pump()
+        ticks = self.servo.ticks()
+        if len(ticks):
+            self._absorb(ticks)
+        self._control()
+        self.rt.complete()  # lockstep: the period's tick runs now, with what the controller just set
+        ticks = self.servo.ticks()
+        if len(ticks):
+            self._absorb(ticks)
+
+    def _absorb(self, ticks) -> None:
+        """Ticks into the log and the recording; F/T staleness, link and drop events."""
+        t = ticks["t_us"] * 1e-6
+        ft = ticks["ft"].astype(float)
+        f_bar = average_in_middle(planar_wrench(ft[:, 0]), planar_wrench(ft[:, 1]))
+        v_bar = average_in_middle(ticks["v"][:, 0].astype(float), ticks["v"][:, 1].astype(float))
+        commanded = (ticks["flags"] & NO_COMMAND) == 0
+        voltage = np.where(commanded, ticks["voltage"], 0.0)
+        f_n = ticks["f_n"].astype(float)
+        rows = list(zip(t.tolist(), [self.mode] * len(t), ticks["f_d"].astype(float).tolist() if self._armed else
+                        [self.f_d] * len(t), f_n.tolist(), voltage.tolist(), *f_bar.T.tolist(), *v_bar.T.tolist()))
+        self.state.log.extend(rows)
+        last = ticks[-1]
+        telemetry = self.rt.gripper_link.latest("gripper_telemetry")
+        self.readings = Readings(ft[-1].copy(), float(t[-1]), f_n[-1], int(last["flags"]), ticks[-1:]["ft_age"][0],
+                                 telemetry)
+        if self.recorder is not None:
+            for k in range(len(t)):
+                self.recorder.write("/grasp", t[k], mode=self.mode, f_d=rows[k][2], f_n=rows[k][3], voltage=rows[k][4],
+                                    f_bar=list(f_bar[k]), v_bar=list(v_bar[k]))
+                self.recorder.write("/ft", t[k], finger1=ft[k, 0], finger2=ft[k, 1],
+                                    age=float(max(ticks["ft_age"][k])))
+            if telemetry is not None and telemetry is not self._last_telemetry:
+                self._last_telemetry = telemetry
+                self.recorder.write("/gripper", t[-1], state=int(telemetry.state), flags=int(telemetry.flags),
+                                    opening=float(telemetry.opening), voltage=float(telemetry.voltage))
+            self._ticks += len(t)
+            if self._ticks % 250 < len(t):
+                self.recorder.flush()
+        if self._armed:
+            stale = (ticks["flags"] & OPEN_LOOP) != 0
+            for k in np.flatnonzero(np.diff(np.concatenate([[self._ft_stale], stale]).astype(int))):
+                self._event("fallback" if stale[k] else "info", f"F/T data stale: open-loop voltage for "
+                            f"{ticks['f_d'][k]:.2f} N ({_ft_reason(int(ticks['flags'][k]))})" if stale[k] else
+                            "F/T data fresh again: closed loop")
+            self._ft_stale = bool(stale[-1])
+            down = (ticks["flags"] & LINK_DOWN) != 0
+            if down.any() and self._link_down_since is None:
+                k = int(np.argmax(down))
+                self._link_down_since = float(t[k])
+                self._event("fallback", "gripper link down (the port failed); the firmware's watchdog takes over")
+        snap = self.servo.snapshot()
+        if snap.rearms != self._rearms:
+            self._rearms = snap.rearms
+            if self._link_down_since is not None:
+                self._event("info", f"gripper link back after {t[-1] - self._link_down_since:.2f} s: re-armed")
+                self._link_down_since = None
+        if self._grasping and self.mode in ("hold", "slide", "rotate", "hinge"):
+            for k in range(len(t)):
+                if f_n[k] < self.config.drop_force:
+                    self._low_since = t[k] if self._low_since is None else self._low_since
+                    if t[k] - self._low_since >= self.config.drop_time:
+                        self._event("dropped", f"grasp force {f_n[k]:.2f} N for {self.config.drop_time} s: the "
+                                               f"object left the grasp")
+                        self._grasping = False
+                        self._controller = None
+                        self.mode = "lost"
+                        break
+                else:
+                    self._low_since = None
+
+    def _control(self) -> None:
+        """Velocity windows in pairs (one per finger, each with its board's dt) → the active slip controller;
+        the supervisor's fallbacks on stale or invalid data."""
+        for k in (0, 1):
+            got = self.servo.windows(k)
+            if got:
+                self._pending[k].extend(got)
+                self._last_window_arrival[k] = got[-1].arrival
+                if self.recorder is not None:
+                    for w in got:
+                        self.recorder.write(f"/velocity{k + 1}", w.arrival, v=w.v, dt=w.dt, board_time=w.board_time,
+                                            used_mask=w.used_mask)
+        r = self.readings
+        if r is None:
+            return
         now = self.rt.now()
-        f_n = float(grasp_force(r.ft))
-        f_bar = average_in_middle(planar_wrench(r.ft[0]), planar_wrench(r.ft[1]))
-        v_bar = average_in_middle(r.velocity[0], r.velocity[1])
-        stale_ft = now - r.ft_time > self.config.ft_max_age
-        if self._controller is not None:
-            stale_v = now - r.velocity_time > self.config.velocity_max_age
-            invalid = not r.velocity_valid.all()
-            if self.mode != "hold" and (stale_ft or stale_v or invalid):
-                why = "F/T data stale" if stale_ft else ("velocity data stale" if stale_v else
-                                                         "a velocity sensor has fewer than two valid chips")
+        if self._controller is not None and self.mode != "hold":
+            stale_ft = bool(r.flags & OPEN_LOOP)
+            ages = [now - a if a >= 0 else float("inf") for a in self._last_window_arrival]
+            stale_v = max(ages) > self.config.velocity_max_age
+            invalid = any(not w.valid for p in self._pending for w in p[-1:])
+            if stale_ft or stale_v or invalid:
+                why = "F/T data stale" if stale_ft else (
+                    f"velocity data stale (finger {int(np.argmax(ages)) + 1}: {max(ages) * 1e3:.0f} ms)" if stale_v
+                    else "a velocity sensor has fewer than two valid chips")
                 self._event("fallback", f"{self.mode} → hold at {max(self.f_d, self.config.f_min):.2f} N: {why}")
                 self._start_hold(max(self.f_d, self.config.f_min))
-            elif r.velocity_new:
-                # the slip laws may ask for more than the gripper gives (a corner load); never beyond max_force
-                self.f_d = min(self._controller(f_bar, v_bar), self.config.max_force)
-        low = self._grasping and f_n < self.config.drop_force and self.mode in ("hold", "slide", "rotate", "hinge")
-        self._low_since = (self._low_since or now) if low else None
-        if low and now - self._low_since >= self.config.drop_time:
-            self._event("dropped", f"grasp force {f_n:.2f} N for {self.config.drop_time} s: the object left the grasp")
-            self._grasping = False
-            self._controller = None
-            self.mode = "lost"
-        if stale_ft != self._ft_stale and self._armed:
-            self._event("fallback" if stale_ft else "info", f"F/T data stale: open-loop voltage for {self.f_d:.2f} N"
-                        if stale_ft else "F/T data fresh again: closed loop")
-        self._ft_stale = stale_ft
-        # without a force measurement the PI would integrate a frozen error: hold the feed-forward voltage
-        v = 0.0 if not self._armed else (self.loop.open_loop(self.f_d) if stale_ft else self.loop.step(self.f_d, f_n))
-        if self._armed:
-            self._command(now, v)
-        self.state.log.append((now, self.mode, self.f_d, f_n, v, *f_bar, *v_bar))
-        if self.recorder is not None:
-            self._record(now, f_n, v, f_bar, v_bar)
-        self.rt.tick(self.config.period)
-
-    def _command(self, now: float, v: float) -> None:
-        """Sends the voltage; a link that went down is reported once and re-armed when it is back (the
-        firmware's watchdog holds or releases meanwhile, as configured on the board)."""
-        from slipgrip.devices import DeviceError
-
-        if self._link_down_since is not None:
-            if not self.rt.link_up():
-                return
-            try:
-                self.rt.send("gripper_arm")
-            except DeviceError:
-                return
-            self.loop.reset()
-            self._event("info", f"gripper link back after {now - self._link_down_since:.2f} s: re-armed")
-            self._link_down_since = None
-        try:
-            self.rt.send("gripper_command", voltage=v)
-        except DeviceError as e:
-            self._link_down_since = now
-            self._event("fallback", f"gripper link down ({e}); the firmware's watchdog takes over")
-
-    def _record(self, now: float, f_n: float, v: float, f_bar, v_bar) -> None:
-        r = self.readings
-        self.recorder.write("/grasp", now, mode=self.mode, f_d=self.f_d, f_n=f_n, voltage=v, f_bar=list(f_bar),
-                            v_bar=list(v_bar))
-        self.recorder.write("/ft", now, finger1=r.ft[0], finger2=r.ft[1], age=now - r.ft_time)
-        if r.velocity_new:
-            self.recorder.write("/velocity", now, finger1=r.velocity[0], finger2=r.velocity[1],
-                                valid=[bool(x) for x in r.velocity_valid])
-        g = r.gripper
-        if g is not None and g is not self._last_telemetry:
-            self._last_telemetry = g
-            self.recorder.write("/gripper", now, state=int(g.state), flags=int(g.flags), opening=float(g.opening),
-                                voltage=float(g.voltage))
-        self._ticks += 1
-        if self._ticks % 250 == 0:
-            self.recorder.flush()
+        if not (self._pending[0] and self._pending[1]):
+            return
+        v, dt, valid = [], [], True
+        for k in (0, 1):
+            ws = self._pending[k]
+            d = sum(w.dt for w in ws)
+            v.append(sum(w.v * w.dt for w in ws) / d if d > 0 else ws[-1].v)
+            dt.append(d)
+            valid &= ws[-1].valid
+            self._pending[k] = []
+        self.pairs += 1
+        v_bar = average_in_middle(v[0], v[1])
+        f_bar = average_in_middle(planar_wrench(r.ft[0]), planar_wrench(r.ft[1]))
+        if self._window_rows is not None:
+            self._window_rows.append((now, r.ft.copy(), np.array(v)))
+        if self._controller is not None and valid:
+            # the slip laws may ask for more than the gripper gives (a corner load); never beyond max_force
+            self._set_force(min(self._controller(f_bar, v_bar, 0.5 * (dt[0] + dt[1])), self.config.max_force))
 
     def run(self, seconds: float) -> None:
         """Keeps the current mode for `seconds`."""
-        for _ in range(max(1, int(round(seconds / self.config.period)))):
-            self._tick()
+        t_end = self.rt.now() + max(seconds, self.config.period)
+        while self.rt.now() < t_end - 1e-9:
+            self._step(min(t_end - self.rt.now(), self.POLL))
+
+    #: longest wait between looks at the servo, s (the velocity staleness limit is 0.1 s)
+    POLL = 0.01
 
     def _run_until(self, done, timeout: float, what: str) -> None:
         t_end = self.rt.now() + timeout
         while not done():
             if self.rt.now() > t_end:
                 raise TimeoutError(f"{what} did not finish within {timeout:.1f} s")
-            self._tick()
+            self._step(self.POLL)
 
     @property
     def force(self) -> float:
         """Measured grasp force, N."""
-        return float(grasp_force(self.readings.ft)) if self.readings else 0.0
+        return float(self.readings.f_n) if self.readings else 0.0
+
+    def _telemetry(self):
+        return self.rt.gripper_link.latest("gripper_telemetry")
 
     # -- commands ----------------------------------------------------------------------------------
     def bias_ft(self, seconds: float = 0.2) -> None:
         """Tares both F/T sensors (average over `seconds`, nothing in the grasp)."""
+        self.run(0.02)  # what came before the call does not count
+        first = len(self.state.log)
+        tare = self.servo.tare
         samples = []
-        for _ in range(int(seconds / self.config.period)):
-            self._tick()
-            samples.append(self.readings.ft + self.rt.tare)
-        self.rt.tare = np.mean(samples, axis=0)
+        t_end = self.rt.now() + seconds
+        while self.rt.now() < t_end:
+            self._step(min(self.POLL, t_end - self.rt.now()))
+            samples.append(self.readings.ft + tare)
+        if len(self.state.log) == first:
+            raise RuntimeError("no F/T data to tare with")
+        self.servo.tare = np.mean(samples, axis=0)
 
     def grasp(self, force: float = 5.0, timeout: float = 5.0) -> None:
         """Arms the gripper and closes on the object until the grasp force is `force` N."""
         if not 0 < force <= self.config.max_force:
             raise ValueError(f"force must be in (0, {self.config.max_force}] N, got {force}")
         # idle, armed, or in the watchdog state a previous session left it in (an explicit ARM resumes)
-        self._run_until(lambda: self.readings is not None and self.readings.gripper is not None
-                        and self.readings.gripper.state in (2, 3, 4), 5.0, "gripper boot")
+        self._run_until(lambda: self._telemetry() is not None and self._telemetry().state in (2, 3, 4), 5.0,
+                        "gripper boot")
         self.rt.send("gripper_arm")
         self._armed = True
-        self.f_d, self.mode, self._controller = force, "grasp", None
+        self.mode, self._controller = "grasp", None
+        self._set_force(force)
         self._run_until(lambda: self.force > 0.9 * force, timeout, f"grasp at {force} N")
         self.run(0.2)
         self._grasping = True
@@ -285,23 +412,25 @@ class Gripper:
     def home(self, timeout: float = 20.0) -> None:
         """Finds both end stops at low voltage and zeroes the opening (the gripper must be idle)."""
         if self._armed:
-            self.rt.send("gripper_disarm")
-            self._armed = False
+            self._disarm()
         self.run(0.05)
         self.rt.send("gripper_home")
-        self._run_until(lambda: self.readings.gripper is not None and self.readings.gripper.state == 5, 1.0,
-                        "homing start")
-        self._run_until(lambda: self.readings.gripper.state != 5, timeout, "homing")
-        if not self.readings.gripper.flags & 2:  # SG_GRIPPER_FLAG_HOMED
-            raise RuntimeError(f"homing failed (detail {self.readings.gripper.detail})")
+        self._run_until(lambda: self._telemetry() is not None and self._telemetry().state == 5, 1.0, "homing start")
+        self._run_until(lambda: self._telemetry().state != 5, timeout, "homing")
+        if not self._telemetry().flags & 2:  # SG_GRIPPER_FLAG_HOMED
+            raise RuntimeError(f"homing failed (detail {self._telemetry().detail})")
+
+    def _disarm(self) -> None:
+        self.servo.set_target(IDLE)
+        self.rt.send("gripper_disarm")
+        self._armed = False
 
     def release(self) -> None:
         """Opens the fingers a little and disarms."""
         self._controller, self.mode, self._grasping = None, "release", False
-        self.f_d = -self.config.open_voltage * 3.9166
+        self._set_force(-self.config.open_voltage * 3.9166)
         self.run(0.3)
-        self.rt.send("gripper_disarm")
-        self._armed = False
+        self._disarm()
         self.mode = "idle"
 
     def estimate_contact(self, d_e: float = 0.010, t_1: float = 0.2, t_2: float = 0.8,
@@ -314,10 +443,14 @@ class Gripper:
         self.rt.robot.rotational_exploration(theta_e, t_theta)
         t_end = self.rt.robot.busy_until()  # once: a driver may fold finished moves away
         rows, fingers = [], []
-        while self.rt.now() < t_end + 0.05:
-            self._tick()
-            if self.readings.velocity_new:
-                rows.append((self.rt.now(), self.readings.ft.copy(), self.readings.velocity.copy()))
+        self._window_rows = rows  # one row per pair of velocity windows
+        try:
+            while self.rt.now() < t_end + 0.05:
+                self._step(self.POLL)
+        finally:
+            self._window_rows = None
+        if len(rows) < 10:
+            raise RuntimeError(f"exploration saw only {len(rows)} pairs of velocity windows")
         t = np.array([r[0] for r in rows])
         for k in (0, 1):
             ft = np.array([r[1][k] for r in rows])
@@ -339,7 +472,7 @@ class Gripper:
 
     def _start_hold(self, initial: float | None = None) -> None:
         ctrl = SlipAvoidance(self._need_contact(), initial=initial if initial is not None else self.f_d)
-        self._controller, self.mode = ctrl.step, "hold"
+        self._controller, self.mode = (lambda f, v, dt: ctrl.step(f, v)), "hold"
 
     def lift(self, height: float = 0.05, duration: float = 1.0) -> None:
         """Lifts the object off the table with the arm, holding it with slip-avoidance."""
@@ -361,7 +494,7 @@ class Gripper:
         if not (0 < distance <= 0.1) or not (0 < duration <= 30):
             raise ValueError(f"slide needs 0 < distance ≤ 0.1 m and 0 < duration ≤ 30 s, got {distance}, {duration}")
         ctrl = LinearSlip(distance, duration, self._need_contact(), f_start=max(self.f_d, self.config.f_min))
-        self._controller, self.mode = (lambda f, v: ctrl.step(f, v, 1 / 120)[0]), "slide"
+        self._controller, self.mode = (lambda f, v, dt: ctrl.step(f, v, dt)[0]), "slide"
         self._run_until(lambda: ctrl.done or self.mode != "slide", duration + 3.0, "slide")
         if self.mode == "slide":
             self._start_hold(self.f_d)
@@ -372,7 +505,7 @@ class Gripper:
         if not (0 < angle <= math.pi) or not (0 < duration <= 30):
             raise ValueError(f"rotate needs 0 < angle ≤ π rad and 0 < duration ≤ 30 s, got {angle}, {duration}")
         ctrl = RotationalSlip(angle, duration, self._need_contact(), f_start=max(self.f_d, self.config.f_min))
-        self._controller, self.mode = (lambda f, v: ctrl.step(f, v, 1 / 120)[0]), "rotate"
+        self._controller, self.mode = (lambda f, v, dt: ctrl.step(f, v, dt)[0]), "rotate"
         self._run_until(lambda: ctrl.done or self.mode != "rotate", duration + 3.0, "rotate")
         if self.mode == "rotate":
             self._start_hold(self.f_d)
@@ -385,7 +518,7 @@ class Gripper:
             raise ValueError(f"hinge needs |angle| ≤ π rad, 0 < duration ≤ 30 s and 0 ≤ settle ≤ 5 s, got "
                              f"{angle}, {duration}, {settle}")
         ctrl = Hinge(self._need_contact(), initial=self.f_d)
-        self._controller, self.mode = ctrl.step, "hinge"
+        self._controller, self.mode = (lambda f, v, dt: ctrl.step(f, v)), "hinge"
         self.run(settle)
         self.rt.robot.rotate(angle, duration)
         self.run(duration + 0.3)

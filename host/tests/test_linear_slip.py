@@ -25,4 +25,4 @@ def test_slides_twenty_millimetres_in_two_seconds_then_holds(name, contact):
     g.hold(0.5)
     assert abs(g.rt.plant.object_pose[0] - x1) < 1e-3
     log = np.array([row[2] for row in g.state.log if row[1] == "slide"])
-    assert log.min() >= 0.9 - 1e-9  # f_d never below f_n,min
+    assert log.min() >= np.float32(0.9)  # f_d never below f_n,min (the servo logs what it ran: float32)

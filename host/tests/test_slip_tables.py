@@ -69,7 +69,8 @@ def test_plots_are_written(wood_slide, tmp_path):
     assert paths[0].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     trace = wood_slide[0]["traces"][0]
     assert trace["reference"][-1] == pytest.approx(0.020)
-    assert trace["estimate"][-1] == pytest.approx(wood_slide[0]["trials"][0]["x_hat"], abs=1e-3)
+    # the sensors' integral over the whole trace (slide, then the hold) against the plant's truth at its end
+    assert trace["estimate"][-1] == pytest.approx(trace["truth"][-1], abs=1e-3)
 
 
 def test_a_fall_out_is_a_failed_trial_with_its_reason(plants):

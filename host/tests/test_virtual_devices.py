@@ -166,7 +166,8 @@ def test_gripper_session_in_real_time_against_the_virtual_plant():
             assert slid == pytest.approx(0.015, abs=0.007) and measured == pytest.approx(slid, abs=0.005), \
                 (g.state.events, g.state.log[-1])
             assert not [e for e in g.state.events if e.kind not in ("info", "exit")], g.state.events
-        assert not g.rt.gripper.link._serial.is_open  # leaving the session closed its device links
+        snap = g.servo.snapshot()  # leaving the session stopped the servo thread, which closed the device fds
+        assert not g.servo.running and not snap.running and not any(snap.link_open)
 
 
 def test_one_kilohertz_loop_in_real_time():
@@ -178,9 +179,9 @@ def test_one_kilohertz_loop_in_real_time():
         with Gripper.open(f"serial://{vp.gripper.port}", vp.ft_urls, config=SessionConfig(period=0.001,
                                                                                           on_exit="release")) as g:
             g.grasp(8.0)
-            first = len(g.rt.tick_times)
+            first = len(g.state.log)
             g.run(1.0)
-            ticks = np.array(list(g.rt.tick_times)[first:])
+            ticks = np.array([row[0] for row in g.state.log[first:]])  # the C servo's own tick stamps
             assert g.force == pytest.approx(8.0, abs=1.0)
         # the period's median is the configured one (the tail depends on the machine: `slipgrip bench`)
         assert np.median(np.diff(ticks)) == pytest.approx(0.001, abs=5e-5)

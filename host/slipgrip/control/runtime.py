@@ -1,38 +1,25 @@
-"""The I/O a controller needs, with the clock injected: the lockstep simulator (deterministic, faster than
-real time) or real devices in real time. Both give the same readings in the same frames and units."""
+"""Where the host servo (slipgrip.control.servo, C) runs: in lockstep with the simulated plant
+(deterministic, faster than real time) or in its own real-time thread on real or virtual devices. Both give
+the session the same things: the servo, a clock, `advance` (let time pass until a velocity window arrives
+or a limit), the gripper's request/reply link and the robot. The grasp-force loop is the same C in both."""
 from __future__ import annotations
 
-import collections
 import gc
-import os
-import sys
-import time
-from dataclasses import dataclass
 
-import numpy as np
-
+from slipgrip._core import ffi, lib
+from slipgrip.control.servo import GRIPPER, VELSENSE1, VELSENSE2, Servo, ServoConfig, ServoLink, ServoPump
 from slipgrip.devices.robot import G, SimulatedRobot
-from slipgrip.protocol import Message
 from slipgrip.sim.wrist import apply_wrist, reach_below_grasp
 
 
-@dataclass
-class Readings:
-    """The newest inputs, with their ages checked by the caller (time in s of the runtime's clock)."""
-
-    ft: np.ndarray            # (2, 6) wrench per finger in {S1}, {S2} (tare removed), N, N·m
-    ft_time: float
-    velocity: np.ndarray      # (2, 3) (v_x, v_y, ω) per finger in {S_i}
-    velocity_valid: np.ndarray  # (2,) bool: the finger's estimate is valid (≥ 2 chips)
-    velocity_time: float
-    velocity_new: bool        # a new velocity-sensor window arrived since the last read
-    gripper: Message | None   # latest gripper telemetry
-
-
 class LockstepRuntime:
-    """The plant (firmware, physics, sensors) advanced in C by each `tick`; the simulated arm on its clock."""
+    """The plant (firmware, physics, sensors) and the servo advanced together in C (servo_lockstep.c); the
+    simulated arm on the plant's clock moves the wrist every period while it moves."""
 
-    def __init__(self, plant, obj: str | None = None, on_table: bool = True, overrides: dict | None = None) -> None:
+    realtime = False
+
+    def __init__(self, plant, obj: str | None = None, on_table: bool = True, overrides: dict | None = None,
+                 config: ServoConfig | None = None) -> None:
         self.plant = plant
         self.robot = SimulatedRobot(clock=self.now)
         self.object = obj
@@ -42,24 +29,23 @@ class LockstepRuntime:
             plant.add_velsense()
         self.on_table = on_table and obj is not None
         self._table_z0 = self.robot.state().position[2]
-        self._seq = 0
-        self._ft = np.zeros((2, 6))
-        self._ft_t = -1.0
-        self._vel = np.zeros((2, 3))
-        self._vel_valid = np.zeros(2, dtype=bool)
-        self._vel_t = -1.0
-        self._vel_new = False
-        self._gripper: Message | None = None
-        self.tare = np.zeros((2, 6))
+        self.servo = Servo(config or ServoConfig(priority=0, lock_memory=False))
+        self.period = self.servo.config.period
+        self._ls = ffi.new("sg_servo_lockstep_t *")
+        lib.sg_servo_lockstep_init(self._ls, plant.c)
+        self.pump = ServoPump(self.servo, self.now, lambda s: self.advance(s, until_window=False))
+        self.gripper_link = ServoLink(self.pump, GRIPPER, "sim://plant")
+        self._wrist_applied = False
 
     def now(self) -> float:
         return self.plant.time_us * 1e-6
 
     def send(self, name: str, **fields) -> None:
-        self.plant.send(name, **fields)
+        self.gripper_link.send(name, **fields)
 
     def close(self) -> None:
-        pass
+        """Delivers what is still queued for the gripper (a DISARM) into the plant's link."""
+        lib.sg_servo_lockstep_run(self._ls, self.servo.c, self.plant.c, int(round(self.period * 1e6)), 0)
 
     def link_up(self) -> bool:
         return True
@@ -67,33 +53,40 @@ class LockstepRuntime:
     def lift_off(self) -> None:
         """The object leaves the table (the arm lifts it)."""
         self.on_table = False
+        self._wrist_applied = False
 
-    def tick(self, dt: float) -> None:
-        if self._cfg is not None:
-            st = self.robot.state()
-            height = st.position[2] - self._table_z0 if self.on_table else None
-            apply_wrist(self.plant, reach_below_grasp(self._cfg), st, height)
-        self.plant.run(int(round(dt * 1e6)))
+    def _apply_wrist(self) -> None:
+        st = self.robot.state()
+        height = st.position[2] - self._table_z0 if self.on_table else None
+        apply_wrist(self.plant, reach_below_grasp(self._cfg), st, height)
 
-    def read(self) -> Readings:
-        s, t, w = self.plant.ft_since(self._seq)
-        if len(s):
-            self._seq = int(s[-1]) + 1
-            self._ft, self._ft_t = w[-1] - self.tare, float(t[-1])
-        for m in self.plant.messages():
-            if m.name == "gripper_telemetry":
-                self._gripper = m
-        self._vel_new = False
-        if self.object is not None:
-            for finger in (0, 1):
-                for m in self.plant.velsense_messages(finger):
-                    if m.name == "velsense_telemetry":
-                        self._vel[finger] = m.v
-                        self._vel_valid[finger] = m.used_mask != 0
-                        self._vel_t = m.time_us * 1e-6
-                        self._vel_new = True
-        return Readings(self._ft.copy(), self._ft_t, self._vel.copy(), self._vel_valid.copy(), self._vel_t,
-                        self._vel_new, self._gripper)
+    def advance(self, seconds: float, until_window: bool = True) -> None:
+        """Runs whole periods (at least one) for up to `seconds`, stopping after a new velocity window."""
+        period = int(round(self.period * 1e6))
+        left = max(int(round(seconds * 1e6)), period)
+        start = int(self.servo.c.windows[0] + self.servo.c.windows[1])
+        probe = getattr(self.plant, "after_period", None)  # an experiment's probe: truth and pushes every period
+        while left > 0:
+            step = left
+            if self._cfg is not None:
+                moving = probe is not None or self.robot.busy_until() > self.now()
+                if moving or not self._wrist_applied:
+                    self._apply_wrist()
+                    self._wrist_applied = not moving
+                if moving:
+                    step = period  # the wrist moves every period, as the arm would
+            ran = lib.sg_servo_lockstep_run(self._ls, self.servo.c, self.plant.c, step, 1 if until_window else 0)
+            if ran < 0:
+                raise RuntimeError("the simulated plant diverged")
+            if probe is not None:
+                probe()
+            left -= ran
+            if until_window and int(self.servo.c.windows[0] + self.servo.c.windows[1]) != start:
+                return
+
+    def complete(self) -> None:
+        """Runs the tick that `advance` stopped before, now that the controller has reacted to the window."""
+        lib.sg_servo_lockstep_complete(self._ls, self.servo.c, self.plant.c)
 
     @property
     def weight(self) -> float:
@@ -101,9 +94,10 @@ class LockstepRuntime:
 
 
 class QuietCollector:
-    """No full garbage collection while a real-time loop runs: a gen-2 pass over a session's objects stops
-    every thread for 15–35 ms. Freezes what exists, disables automatic collection; `tick()` collects the
-    youngest generation every `every` calls (well under a millisecond). A context manager; `close()` restores."""
+    """No full garbage collection while a Python loop with a deadline runs (the arm's setpoint streamer, a
+    served device's wrist): a gen-2 pass over a session's objects stops every Python thread for 15–35 ms.
+    Freezes what exists, disables automatic collection; `tick()` collects the youngest generation every
+    `every` calls. A context manager; `close()` restores."""
 
     def __init__(self, every: int = 100) -> None:
         self.every, self._n = every, 0
@@ -129,105 +123,101 @@ class QuietCollector:
         self.close()
 
 
+class BoxView:
+    """A Net F/T box whose stream the servo receives: its client (for commands) and the servo's accounting."""
+
+    def __init__(self, servo: Servo, index: int, client) -> None:
+        self.servo, self.index, self.client, self.url = servo, index, client, client.url
+
+    def stats(self):
+        from slipgrip.devices.netft import NetFTStats
+        s = self.servo.snapshot()
+        b = s.box[self.index]
+        return NetFTStats(int(b.packets), int(b.records), int(b.lost), int(b.out_of_order), int(b.duplicates),
+                          int(b.malformed), int(b.status_errors), int(s.ft_status[self.index]), 0, 0.0)
+
+    def close(self) -> None:
+        self.client.close()
+
+
 class RealtimeRuntime:
-    """Real devices (or virtual ones) in real time: gripper and velocity-sensor links, two Net F/T clients
-    and a robot; `tick` sleeps to the next period of the wall clock.
+    """Real (or virtual) devices in real time: Python opened and configured them (handshake, parameters,
+    F/T streaming started); here their fds go to the servo's C thread, which owns them from then on. The
+    board objects keep working (requests, parameters, telemetry) through ServoLinks, and a failed serial
+    link is reopened on its path and handed over again."""
 
-    The loop runs in the calling thread and shortens the interpreter's GIL switch interval, so the device
-    reader threads cannot hold it off for the default 5 ms. The cyclic garbage collector would stop every
-    thread for 15–35 ms now and then (a full collection over the session's objects): it is switched off
-    while the runtime lives, objects from before are frozen, and the young generation is collected every
-    GC_EVERY ticks instead (well under a millisecond). With `priority` it also asks for SCHED_FIFO
-    (Linux; needs CAP_SYS_NICE or an rtprio limit, else `realtime` stays False) and sleeps to just before
-    each deadline, then spins: for a dedicated rig computer. Not for a process that also simulates the
-    devices: the spinning loop holds the GIL their threads need. close() undoes both."""
+    realtime = True
 
-    #: SCHED_FIFO priority of the loop thread (1..99; the reader threads stay at normal priority)
-    PRIORITY = 10
-    #: GIL switch interval while the loop runs, s
-    SWITCH_INTERVAL = 0.0005
-    #: ticks between collections of the youngest generation
-    GC_EVERY = 100
-
-    def __init__(self, gripper, ft_clients, velsense=(), robot=None, priority: bool = False) -> None:
+    def __init__(self, gripper, ft_clients, velsense=(), robot=None, config: ServoConfig | None = None) -> None:
+        if len(ft_clients) != 2 or len(velsense) not in (0, 2):
+            raise ValueError(f"need two F/T clients and zero or two velocity sensors, got {len(ft_clients)} and "
+                             f"{len(velsense)}")
         self.gripper = gripper
-        self.ft = list(ft_clients)
         self.velsense = list(velsense)
         self.robot = robot or SimulatedRobot()
-        self.tare = np.zeros((2, 6))
-        self._next = time.monotonic()
-        self._last_vel = [None, None]
-        self._switch_interval = sys.getswitchinterval()
-        sys.setswitchinterval(self.SWITCH_INTERVAL)
-        self._policy = None
-        self.realtime = False
-        if priority:
-            try:
-                self._policy = (os.sched_getscheduler(0), os.sched_getparam(0))
-                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self.PRIORITY))
-                self.realtime = True
-            except (AttributeError, OSError):
-                pass
-        self._collector = QuietCollector(self.GC_EVERY)
-        #: wall-clock start of every tick (s): the loop's period error is read from these
-        self.tick_times: collections.deque[float] = collections.deque(maxlen=120_000)
+        self.servo = Servo(config or ServoConfig())
+        self.period = self.servo.config.period
+        self.pump = ServoPump(self.servo, Servo.now, self._wait)
+        ports = [gripper.link.port_name] + [d.link.port_name for d in self.velsense]
+        fds = [gripper.link.detach()] + [d.link.detach() for d in self.velsense]
+        ft_fds = [c.detach() for c in ft_clients]
+        self.servo.start(fds[0], (fds[1], fds[2]) if len(fds) == 3 else (-1, -1), ft_fds)
+        for k, (dev, port) in enumerate(zip([gripper, *self.velsense], ports)):
+            dev.link = ServoLink(self.pump, (GRIPPER, VELSENSE1, VELSENSE2)[k], port)
+            self.pump.watch(dev.link.link, port)
+        self.gripper_link = gripper.link
+        self.ft = [BoxView(self.servo, k, c) for k, c in enumerate(ft_clients)]
+        snap = self.servo.snapshot()
+        #: what the servo thread was granted (SCHED_FIFO, mlockall), and why not when not
+        self.realtime_priority = bool(snap.realtime)
+        self.notes = []
+        if self.servo.config.priority and not snap.realtime:
+            self.notes.append(f"SCHED_FIFO not permitted (errno {snap.realtime_errno}): the servo thread runs at "
+                              "normal priority")
+        if self.servo.config.lock_memory and not snap.memory_locked:
+            self.notes.append(f"mlockall not permitted (errno {snap.mlock_errno}): memory may be paged")
+        self._seen = 0
+        # the loop is C, but Python threads with deadlines remain (a UR arm's setpoint streamer): no full
+        # garbage collection pauses of 15–35 ms while the session lives
+        self._collector = QuietCollector(every=20)
 
-    def now(self) -> float:
-        return time.monotonic()
+    @staticmethod
+    def now() -> float:
+        return Servo.now()
+
+    def _wait(self, seconds: float) -> None:
+        import time
+        time.sleep(seconds)
+
+    def advance(self, seconds: float, until_window: bool = True) -> None:
+        """Waits (without the GIL) until a new velocity window arrived or `seconds` passed."""
+        if until_window and self.velsense:
+            self._seen = self.servo.wait_windows(self._seen, seconds)
+        else:
+            self._wait(seconds)
+        self._collector.tick()
+
+    def complete(self) -> None:
+        """Nothing to do: the servo's next tick comes on its own."""
 
     def send(self, name: str, **fields) -> None:
-        self.gripper.link.send(name, **fields)
+        self.gripper_link.send(name, **fields)
 
     def lift_off(self) -> None:
         pass
 
     def link_up(self) -> bool:
-        """The gripper's serial link is connected (it reconnects by itself after an unplug)."""
-        return self.gripper.link.connected
+        return self.gripper_link.connected
 
     def close(self) -> None:
-        """Closes the device links and stops the F/T clients (the robot stays as it is)."""
-        sys.setswitchinterval(self._switch_interval)
+        """Stops the servo (its fds closed), the reconnector and the F/T streams (the robot stays as it is)."""
+        self.pump.close()  # no reconnect hands an fd to a stopped servo
+        self.servo.stop()
         self._collector.close()
-        if self.realtime:
-            os.sched_setscheduler(0, *self._policy)
-            self.realtime = False
         for dev in [self.gripper, *self.velsense]:
             dev.close()
-        for client in self.ft:
-            client.close()
+        for box in self.ft:
+            box.close()
         close_robot = getattr(self.robot, "close", None)
         if close_robot is not None:  # a real arm's driver: stop streaming setpoints, end its program
             close_robot()
-
-    #: Sleep until this long before a tick's deadline, then spin: time.sleep alone overshoots by up to
-    #: ~100 µs on a loaded Linux machine, more than the 1 kHz loop can give away.
-    SPIN_S = 0.0003
-
-    def tick(self, dt: float) -> None:
-        self._next += dt
-        spin = self.SPIN_S if self.realtime else 0.0
-        delay = self._next - time.monotonic()
-        if delay > spin:
-            time.sleep(delay - spin)
-        while time.monotonic() < self._next:
-            pass
-        now = time.monotonic()
-        if now - self._next > dt:
-            self._next = now  # more than a period behind: do not try to catch up with a burst
-        self.tick_times.append(now)
-        self._collector.tick()
-
-    def read(self) -> Readings:
-        samples = [c.latest(raise_if_stale=False) for c in self.ft]
-        ft = np.array([s.wrench if s is not None else np.zeros(6) for s in samples]) - self.tare
-        ft_t = min((s.t_host for s in samples if s is not None), default=-1.0)
-        vel, valid, vt, new = np.zeros((2, 3)), np.zeros(2, dtype=bool), -1.0, False
-        for k, dev in enumerate(self.velsense):
-            m = dev.link.latest("velsense_telemetry")
-            if m is not None:
-                vel[k], valid[k] = m.v, m.used_mask != 0
-                new |= m is not self._last_vel[k]
-                self._last_vel[k] = m
-                vt = time.monotonic()
-        return Readings(ft, ft_t, vel, valid, vt, new, self.gripper.link.latest("gripper_telemetry"))

@@ -180,6 +180,23 @@ class SerialLink:
                                       f"{self.timeout if timeout is None else timeout:.2f} s")
                 self._cond.wait(left)
 
+    def detach(self) -> int:
+        """Hands the port over (to the host servo, which reads it from then on): stops the reader thread and
+        returns a duplicate of the port's fd, which the caller owns. This link is closed afterwards."""
+        import os
+
+        self._running = False
+        try:
+            self._serial.cancel_read()
+        except (AttributeError, serial.SerialException, OSError):
+            pass
+        self._thread.join(timeout=1.0)
+        if not self.connected:
+            raise DeviceError(f"{self.port_name}: disconnected, nothing to hand over")
+        fd = os.dup(self._serial.fileno())
+        self._serial.close()
+        return fd
+
     def close(self) -> None:
         self._running = False
         try:

@@ -354,12 +354,13 @@ class NetFTClient:
         self._sock.connect(infos[0][4])
         self._sock.settimeout(0.05)
         self._running = True
+        self._closed = False
         self._thread = threading.Thread(target=self._receive_loop, name=f"netft {self.url}", daemon=True)
         self._thread.start()
 
     # -- commands ------------------------------------------------------------------------------------
     def _send(self, command: int, sample_count: int = 0) -> None:
-        if not self._running:
+        if self._closed:
             raise NetFTError(f"{self.url}: client is closed")
         try:
             self._sock.send(pack_request(command, sample_count))
@@ -410,9 +411,19 @@ class NetFTClient:
     def reset_threshold_latch(self) -> None:
         self._send(CMD_RESET_THRESHOLD_LATCH)
 
+    def detach(self) -> int:
+        """Hands the stream over (to the host servo, which receives it from then on): ends the receiver
+        thread and returns a duplicate of the socket's fd, which the caller owns. Commands (stop, bias) still
+        go through this client; `close` still sends stop."""
+        import os
+
+        self._running = False
+        self._thread.join(timeout=1.0)
+        return os.dup(self._sock.fileno())
+
     def close(self) -> None:
         """Stop streaming (if started), end the receiver thread and close the socket. Idempotent."""
-        if not self._running:
+        if self._closed:
             return
         if self.streaming:
             try:
@@ -420,6 +431,7 @@ class NetFTClient:
             except NetFTError:
                 pass
         self._running = False
+        self._closed = True
         self._thread.join(timeout=1.0)
         self._sock.close()
         with self._cond:
@@ -438,7 +450,7 @@ class NetFTClient:
 
     def __del__(self) -> None:  # best effort; close() is the real API
         try:
-            if self._running:
+            if not self._closed:
                 self.close()
         except Exception:
             pass

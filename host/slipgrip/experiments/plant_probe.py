@@ -42,7 +42,8 @@ TRUTH_COLUMNS = ("t", "x", "y", "theta", "wrist", "f_n", "on_object", "push_x", 
 
 class PlantProbe:
     """Stands in for the runtime's plant (every other attribute passes through): records the truth after each
-    `run` and adds the active push to the external force the runtime sets with `set_wrist`."""
+    servo period (`after_period`, which makes the lockstep runtime step period by period and set the wrist
+    every period) and adds the active push to the external force the runtime sets with `set_wrist`."""
 
     def __init__(self, plant, robot) -> None:
         self._plant = plant
@@ -84,8 +85,8 @@ class PlantProbe:
         if self._push is not None:
             self._plant.c.object_in.ext_point[0:2] = [float(p) for p in self._push.point]
 
-    def run(self, duration_us: int) -> None:
-        self._plant.run(duration_us)
+    def after_period(self) -> None:
+        """Records the truth now (the lockstep runtime calls this after every servo period)."""
         c = self._plant.c
         pose = c.object.pose
         f = self._push_force()

@@ -1,0 +1,362 @@
+"""The host servo (host/csrc/servo.c) from Python: grasp-force loop, supervisor and device decoding in C,
+in lockstep with the plant or in its own real-time thread on the device file descriptors.
+
+Python sets the target (mode, f_d), reads consistent snapshots and drains three lossless rings: every tick
+(`ticks()`, a numpy structured array in SI units), every velocity window per finger, every other frame
+(gripper telemetry, replies) which `ServoLink` turns back into the request/reply API of a serial link.
+Times are seconds on the servo's clock (CLOCK_MONOTONIC in real time, the plant's clock in lockstep).
+"""
+from __future__ import annotations
+
+import collections
+import os
+import termios
+import threading
+import time
+import tty
+from dataclasses import dataclass
+from typing import Callable, Iterable
+
+import numpy as np
+
+from slipgrip._core import ffi, lib
+from slipgrip.protocol import NACK_REASONS, Decoder, Message, encode
+
+GRIPPER, VELSENSE1, VELSENSE2 = lib.SG_SERVO_GRIPPER, lib.SG_SERVO_VELSENSE1, lib.SG_SERVO_VELSENSE2
+IDLE, FORCE = lib.SG_SERVO_IDLE, lib.SG_SERVO_FORCE
+
+#: Supervisor flags by name (sg_supervisor_flag).
+FLAGS = {n[len("SG_SUP_"):].lower(): int(getattr(lib, n)) for n in dir(lib) if n.startswith("SG_SUP_")}
+FT_UNTRUSTED = lib.SG_SUP_OPEN_LOOP
+
+
+def _tick_dtype() -> np.dtype:
+    """numpy layout of sg_servo_tick_t, read from the C struct (never hand-copied)."""
+    def off(name: str) -> int:
+        return ffi.offsetof("sg_servo_tick_t", name)
+    fields = [("t_us", "<u8"), ("deadline_us", "<u8"), ("flags", "<u4"), ("mode", "u1"), ("gripper_state", "u1"),
+              ("command_seq", "<u2"), ("f_d", "<f4"), ("f_n", "<f4"), ("voltage", "<f4"), ("ft", "<f4", (2, 6)),
+              ("ft_age", "<f4", (2,)), ("v", "<f4", (2, 3))]
+    return np.dtype({"names": [f[0] for f in fields], "formats": [f[1] if len(f) == 2 else (f[1], f[2]) for f in fields],
+                     "offsets": [off(f[0]) for f in fields], "itemsize": ffi.sizeof("sg_servo_tick_t")})
+
+
+TICK_DTYPE = _tick_dtype()
+
+
+@dataclass(frozen=True)
+class Window:
+    """One velocity-sensor window: arrival on the host clock (s), the board's own clock (s) and its length."""
+
+    arrival: float
+    board_time: float
+    dt: float
+    v: np.ndarray          # (v_x, v_y, ω) in {S_i}, m/s, m/s, rad/s
+    valid: bool            # the fusion used ≥ 2 chips
+    used_mask: int
+    valid_mask: int
+    rejected: int
+
+
+@dataclass
+class ServoConfig:
+    """period s (0.002 or 0.001), F/T staleness limit s, |f_d| limit N, Net F/T counts per unit, and in real
+    time the SCHED_FIFO priority to ask for (0: none) and whether to mlockall."""
+
+    period: float = 0.002
+    ft_max_age: float = 0.05
+    max_force: float = 45.0
+    counts_per_force: float = 1e6
+    counts_per_torque: float = 1e6
+    priority: int = 80
+    lock_memory: bool = True
+
+
+class Servo:
+    """One sg_servo_t. In lockstep the caller drives it (servo_lockstep); `start` runs it in real time."""
+
+    def __init__(self, config: ServoConfig | None = None) -> None:
+        self.config = config or ServoConfig()
+        c = self.config
+        cfg = ffi.new("sg_servo_config_t *")
+        lib.sg_servo_default_config(cfg)
+        cfg.period_us = int(round(c.period * 1e6))
+        cfg.supervisor.ft_max_age_us = int(round(c.ft_max_age * 1e6))
+        cfg.supervisor.max_force = c.max_force
+        cfg.counts_per_force, cfg.counts_per_torque = c.counts_per_force, c.counts_per_torque
+        cfg.priority, cfg.lock_memory = int(c.priority), int(bool(c.lock_memory))
+        self.c = ffi.new("sg_servo_t *")
+        status = lib.sg_servo_init(self.c, cfg)
+        if status != lib.SG_OK:
+            raise ValueError(f"servo configuration refused: {ffi.string(lib.sg_status_name(status)).decode()} "
+                             f"(period {c.period} s in 0.0005..0.01, ft_max_age > 0, max_force > 0, counts > 0, "
+                             f"priority 0..99)")
+        self._ticks = ffi.new("sg_servo_tick_t[1024]")
+        self._windows = ffi.new("sg_servo_window_t[256]")
+        self._frames = ffi.new("sg_servo_frame_t[256]")
+        self._snap = ffi.new("sg_servo_snapshot_t *")
+        self._tare = np.zeros((2, 6))
+        self.running = False
+
+    # -- target ------------------------------------------------------------------------------------------
+    def set_target(self, mode: int, f_d: float = 0.0) -> None:
+        status = lib.sg_servo_set_target(self.c, mode, float(f_d))
+        if status != lib.SG_OK:
+            raise ValueError(f"servo target refused: mode {mode} (0 idle, 1 force), f_d {f_d} N (must be finite)")
+
+    @property
+    def tare(self) -> np.ndarray:
+        return self._tare.copy()
+
+    @tare.setter
+    def tare(self, value) -> None:
+        t = np.asarray(value, dtype=float).reshape(2, 6)
+        if lib.sg_servo_set_tare(self.c, ffi.new("float[12]", t.ravel().tolist())) != lib.SG_OK:
+            raise ValueError(f"tare must be 12 finite values (N, N·m), got {t}")
+        self._tare = t
+
+    def queue(self, link: int, data: bytes) -> bool:
+        """Queues frame bytes towards a link; False when its queue is full (counted in the snapshot)."""
+        return lib.sg_servo_queue_tx(self.c, link, data, len(data)) == lib.SG_OK
+
+    # -- reading -----------------------------------------------------------------------------------------
+    def snapshot(self):
+        """A consistent copy of the state (sg_servo_snapshot_t; times in µs)."""
+        lib.sg_servo_snapshot(self.c, self._snap)
+        return self._snap
+
+    def ticks(self) -> np.ndarray:
+        """Every tick since the last call (TICK_DTYPE), oldest first."""
+        parts = []
+        while True:
+            n = lib.sg_servo_drain_ticks(self.c, self._ticks, 1024)
+            if n:
+                parts.append(np.frombuffer(ffi.buffer(self._ticks, n * TICK_DTYPE.itemsize), TICK_DTYPE).copy())
+            if n < 1024:
+                break
+        return np.concatenate(parts) if parts else np.zeros(0, TICK_DTYPE)
+
+    def windows(self, finger: int) -> list[Window]:
+        out = []
+        while True:
+            n = lib.sg_servo_drain_windows(self.c, finger, self._windows, 256)
+            for i in range(n):
+                w = self._windows[i]
+                out.append(Window(w.arrival_us * 1e-6, w.time_us * 1e-6, float(w.dt), np.array(list(w.v)),
+                                  w.used_mask != 0, int(w.used_mask), int(w.valid_mask), int(w.rejected)))
+            if n < 256:
+                return out
+
+    def frames(self) -> list[tuple[int, float, object]]:
+        """(link, arrival s, sg_proto_frame_t copy) of every other frame since the last call."""
+        out = []
+        while True:
+            n = lib.sg_servo_drain_frames(self.c, self._frames, 256)
+            for i in range(n):
+                f = self._frames[i]
+                frame = ffi.new("sg_proto_frame_t *", f.frame)
+                out.append((int(f.link), f.arrival_us * 1e-6, frame))
+            if n < 256:
+                return out
+
+    # -- real time ---------------------------------------------------------------------------------------
+    def start(self, gripper_fd: int = -1, velsense_fds=(-1, -1), ft_fds=(-1, -1)) -> None:
+        """Hands the fds to the real-time thread, which owns (and closes) them from now on."""
+        status = lib.sg_servo_start(self.c, gripper_fd, velsense_fds[0], velsense_fds[1], ft_fds[0], ft_fds[1])
+        if status != lib.SG_OK:
+            raise RuntimeError(f"cannot start the servo thread: {ffi.string(lib.sg_status_name(status)).decode()}")
+        self.running = True
+
+    def set_fd(self, link: int, fd: int) -> None:
+        if lib.sg_servo_set_fd(self.c, link, fd) != lib.SG_OK:
+            os.close(fd)
+            raise RuntimeError("the servo thread is not running")
+
+    def wait_windows(self, seen: int, timeout: float) -> int:
+        """Blocks (without the GIL) until more than `seen` velocity windows arrived or `timeout` s passed."""
+        return int(lib.sg_servo_wait_windows(self.c, seen, max(0, int(timeout * 1e6))))
+
+    def stop(self) -> None:
+        if self.running:
+            lib.sg_servo_stop(self.c)
+            self.running = False
+
+    @staticmethod
+    def now() -> float:
+        return lib.sg_servo_monotonic_us() * 1e-6
+
+
+def open_raw(path: str) -> int:
+    """Opens a serial port (a USB CDC device or a pty) raw and non-blocking, as the servo reads it."""
+    fd = os.open(path, os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK)
+    try:
+        tty.setraw(fd)
+        attrs = termios.tcgetattr(fd)
+        attrs[4] = attrs[5] = termios.B921600  # ignored by USB CDC and ptys, as pyserial's baudrate is
+        termios.tcsetattr(fd, termios.TCSANOW, attrs)
+    except termios.error:
+        pass  # not a terminal (a socket pair in tests): raw bytes anyway
+    return fd
+
+
+class ServoLink:
+    """The request/reply side of one serial link whose fd the servo owns: the API of SerialLink (send,
+    request, latest, wait_for, counters, connected, reconnects), fed from the servo's frame ring.
+
+    `pump` distributes the servo's frames to the links that registered with it; every waiting call pumps.
+    When the link fails, `reconnect_period` s later and then at that period the same path is reopened and
+    handed to the servo (a re-plugged cable), as SerialLink does on its own port."""
+
+    def __init__(self, pump: "ServoPump", link: int, port_name: str, timeout: float = 0.5,
+                 reconnect_period: float = 0.1) -> None:
+        self.pump, self.link, self.port_name = pump, link, port_name
+        self.timeout, self.reconnect_period = timeout, reconnect_period
+        self.reconnects = 0
+        self._seq = 0x8000  # the servo's own commands count from 1: requests from the other half
+        self._replies: collections.deque[Message] = collections.deque(maxlen=256)
+        self._latest: dict[str, tuple[float, Message]] = {}
+        self._pending_latest: dict[str, tuple[float, object]] = {}
+        self._listeners: list[Callable[[float, Message], None]] = []
+        pump.links[link] = self
+
+    # -- fed by the pump --------------------------------------------------------------------------------
+    def _deliver(self, arrival: float, frame) -> None:
+        name = Decoder.name_of(frame)
+        if name in ("ack", "nack", "info", "pong", "config_value"):
+            self._replies.append(Decoder.message(frame))
+        elif self._listeners:
+            msg = Decoder.message(frame)
+            self._latest[name] = (arrival, msg)
+            for fn in list(self._listeners):
+                fn(arrival, msg)
+        else:
+            self._pending_latest[name] = (arrival, frame)  # decoded only when somebody asks
+
+    def _latest_item(self, name: str) -> tuple[float, Message] | None:
+        raw = self._pending_latest.pop(name, None)
+        if raw is not None:
+            self._latest[name] = (raw[0], Decoder.message(raw[1]))
+        return self._latest.get(name)
+
+    # -- the SerialLink API -----------------------------------------------------------------------------
+    @property
+    def connected(self) -> bool:
+        s = self.pump.servo.snapshot()
+        return bool(s.link_up[self.link] and s.link_open[self.link])
+
+    @property
+    def counters(self) -> dict[str, int]:
+        d = self.pump.servo.snapshot().decoder[self.link]
+        return {"frames": d.frames, "crc_errors": d.crc_errors, "cobs_errors": d.cobs_errors,
+                "length_errors": d.length_errors, "oversize": d.oversize, "unknown_id": d.unknown_id}
+
+    def add_listener(self, fn: Callable[[float, Message], None]) -> None:
+        self._listeners.append(fn)
+
+    def latest(self, name: str) -> Message | None:
+        self.pump.pump()
+        item = self._latest_item(name)
+        return None if item is None else item[1]
+
+    def wait_for(self, name: str, predicate: Callable[[Message], bool] = lambda m: True,
+                 timeout: float | None = None) -> Message:
+        start = self.pump.now()
+        deadline = start + (self.timeout if timeout is None else timeout)
+        while True:
+            self.pump.pump()
+            item = self._latest_item(name)
+            if item is not None and item[0] >= start and predicate(item[1]):
+                return item[1]
+            if self.pump.now() > deadline:
+                from slipgrip.devices.link import DeviceError
+                raise DeviceError(f"{self.port_name}: no {name} matching the condition within {deadline - start:.2f} s")
+            self.pump.wait(0.002)
+
+    def send(self, name: str, **fields) -> int:
+        self._seq = 0x8000 | ((self._seq + 1) & 0x7FFF)
+        self.write_raw(encode(name, self._seq, **fields))
+        return self._seq
+
+    def write_raw(self, data: bytes) -> None:
+        from slipgrip.devices.link import DeviceError
+        if not self.connected:
+            raise DeviceError(f"{self.port_name}: disconnected (reconnecting every {self.reconnect_period} s)")
+        if not self.pump.servo.queue(self.link, data):
+            raise DeviceError(f"{self.port_name}: the servo's queue towards the device is full")
+
+    def request(self, name: str, expect: Iterable[str] = ("ack",), timeout: float | None = None, **fields) -> Message:
+        from slipgrip.devices.link import DeviceError
+        from slipgrip.protocol import message_id
+        expect = tuple(expect)
+        self.pump.pump()
+        self._replies.clear()
+        seq, mid = self.send(name, **fields), message_id(name)
+        limit = self.timeout if timeout is None else timeout
+        deadline = self.pump.now() + limit
+        while True:
+            self.pump.pump()
+            while self._replies:
+                msg = self._replies.popleft()
+                if msg.name in ("ack", "nack") and (msg.acked_seq != seq or msg.acked_id != mid):
+                    continue
+                if msg.name == "nack":
+                    reason = NACK_REASONS.get(msg.reason, f"reason {msg.reason}")
+                    raise DeviceError(f"{self.port_name}: {name} refused: {reason} (detail {msg.detail})")
+                if msg.name in expect:
+                    return msg
+            if self.pump.now() > deadline:
+                raise DeviceError(f"{self.port_name}: no answer to {name} within {limit:.2f} s")
+            self.pump.wait(0.001)
+
+    def close(self) -> None:
+        self.pump.links.pop(self.link, None)
+
+
+class ServoPump:
+    """Distributes what the servo received to its ServoLinks, and reconnects failed links in real time.
+    `wait(s)` lets the servo (real time: the wall clock; lockstep: the plant) move on by about s."""
+
+    def __init__(self, servo: Servo, now: Callable[[], float], wait: Callable[[float], None]) -> None:
+        self.servo = servo
+        self.now = now
+        self.wait = wait
+        self.links: dict[int, ServoLink] = {}
+        self._lock = threading.RLock()
+        self._paths: dict[int, str] = {}
+        self._stop = threading.Event()
+        self._reconnector: threading.Thread | None = None
+
+    def pump(self) -> None:
+        with self._lock:
+            for link, arrival, frame in self.servo.frames():
+                target = self.links.get(link)
+                if target is not None:
+                    target._deliver(arrival, frame)
+
+    def watch(self, link: int, path: str) -> None:
+        """Reopens `path` for `link` whenever the servo reports the link failed (real time only)."""
+        self._paths[link] = path
+        if self._reconnector is None:
+            self._reconnector = threading.Thread(target=self._reconnect_loop, name="servo reconnect", daemon=True)
+            self._reconnector.start()
+
+    def _reconnect_loop(self) -> None:
+        period = min((lk.reconnect_period for lk in self.links.values()), default=0.1)
+        while not self._stop.wait(period):
+            snap = self.servo.snapshot()
+            for link, path in self._paths.items():
+                if snap.link_up[link]:
+                    continue
+                try:
+                    fd = open_raw(path)
+                except OSError:
+                    continue
+                self.servo.set_fd(link, fd)
+                if link in self.links:
+                    self.links[link].reconnects += 1
+                time.sleep(period)  # the thread installs it at its next wake-up
+
+    def close(self) -> None:
+        self._stop.set()
+        if self._reconnector is not None:
+            self._reconnector.join()
