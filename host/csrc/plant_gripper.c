@@ -22,6 +22,16 @@ void sg_plant_gripper_default_config(sg_plant_gripper_config_t *cfg)
     cfg->ft_latency_us = 1000u;
     cfg->link_latency_us = 500u;
     cfg->seed = 1u;
+    cfg->independent_clocks = 1u;
+}
+
+uint32_t sg_plant_clock_advance(sg_plant_clock_t *clock, uint32_t plant_us)
+{
+    clock->plant_us += plant_us;
+    const uint64_t target = (uint64_t)floor((double)clock->plant_us * (1.0 + clock->ppm * 1.0e-6));
+    const uint64_t d = target > clock->board_us ? target - clock->board_us : 0u;
+    clock->board_us += d;
+    return (uint32_t)d;
 }
 
 int32_t sg_plant_gripper_check_config(const sg_plant_gripper_config_t *cfg, const char **field)
@@ -126,10 +136,10 @@ static void table_load(sg_plant_gripper_t *p, sg_plant_object_input_t *in)
 /// Two-mass mechanics between the drive and the object, integrated with the firmware loop step.
 static void load_step(void *ctx, sg_sim_motor_t *motor, float dt_f)
 {
-    ((sg_plant_gripper_t *)ctx)->table.distance += ((sg_plant_gripper_t *)ctx)->table.rate * (double)dt_f;
     sg_plant_gripper_t *p = ctx;
     const sg_plant_gripper_config_t *c = &p->cfg;
-    const double dt = (double)dt_f;
+    const double dt = (double)dt_f * p->board_to_plant;  // the firmware's step on its crystal, in plant time
+    p->table.distance += p->table.rate * dt;
     const double c_m = drive_closing(motor), v_m = drive_closing_rate(motor);
     const double f_link = c->k1 * (c_m - p->c_p) + c->d1 * (v_m - p->v_p);
     double f_n = 0.0;
@@ -184,7 +194,16 @@ int32_t sg_plant_gripper_init(sg_plant_gripper_t *self, const sg_plant_gripper_c
     self->contact0 = -0.5 * cfg->object_width;
     self->board.load = load_step;
     self->board.load_ctx = self;
-    self->next_ft_us = self->board.time_us;
+    self->time_us = self->board.time_us;
+    self->board_to_plant = 1.0;
+    self->next_ft_us = self->time_us;
+    if (cfg->independent_clocks) {
+        uint64_t r = (cfg->seed ? cfg->seed : 1u) * 0xD1B54A32D192ED03ull ^ 0xC10C5EEDull;
+        for (int i = 0; i < 3; i++) { self->clock[i].ppm = 200.0 * uniform(&r) - 100.0; }
+        for (int i = 0; i < 2; i++) { self->velsense_phase_us[i] = uniform(&r) * (1.0e6 / 120.0); }
+        self->board_to_plant = 1.0 / (1.0 + self->clock[0].ppm * 1.0e-6);
+        self->next_ft_us += (uint64_t)(uniform(&r) * (1.0e6 / (double)cfg->ft_rate_hz));
+    }
     return st;
 }
 
@@ -202,9 +221,12 @@ int32_t sg_plant_gripper_add_velsense(sg_plant_gripper_t *self)
     for (int i = 0; i < 2; i++) {
         const int32_t st = sg_sim_velsense_init(&self->velsense[i], NULL);
         if (st != 0) { return st; }
-        self->velsense[i].time_us = self->board.time_us;
-        self->velsense[i].target_us = self->board.time_us;
+        self->velsense[i].time_us = self->time_us;
+        self->velsense[i].target_us = self->time_us;
         self->velsense[i].board.unique_id[7] = (uint8_t)(i + 1);
+        if (self->cfg.independent_clocks) {  // booted at its own instant: its 120 Hz windows on its own grid
+            self->velsense[i].app.next_window_us = (uint32_t)(self->time_us + (uint64_t)self->velsense_phase_us[i]);
+        }
     }
     self->has_velsense = 1;
     return SG_OK;
@@ -239,11 +261,11 @@ static void feed_velsense(sg_plant_gripper_t *self, uint32_t chunk_us)
         v->object_max[1] = (float)(cy + hy);
         // the chips look at the object: its surface moves under them with the slip velocity
         sg_sim_velsense_set_velocity(v, (float)o->slip[i][0], (float)o->slip[i][1], (float)o->slip[i][2]);
-        sg_sim_velsense_run(v, chunk_us);
+        sg_sim_velsense_run(v, sg_plant_clock_advance(&self->clock[1 + i], chunk_us));
     }
 }
 
-static void delay_push(sg_plant_delay_t *q, const uint8_t *data, size_t n, uint64_t due, size_t *accepted)
+void sg_plant_delay_push(sg_plant_delay_t *q, const uint8_t *data, size_t n, uint64_t due, size_t *accepted)
 {
     size_t i = 0;
     for (; i < n && q->len < SG_PLANT_DELAY_BYTES; i++) {
@@ -255,7 +277,9 @@ static void delay_push(sg_plant_delay_t *q, const uint8_t *data, size_t n, uint6
     if (accepted != NULL) { *accepted = i; }
 }
 
-static size_t delay_pop(sg_plant_delay_t *q, uint64_t now, uint8_t *out, size_t cap)
+uint64_t sg_plant_delay_next_due(const sg_plant_delay_t *q) { return q->len > 0 ? q->due[q->head] : UINT64_MAX; }
+
+size_t sg_plant_delay_pop(sg_plant_delay_t *q, uint64_t now, uint8_t *out, size_t cap)
 {
     size_t n = 0;
     while (n < cap && q->len > 0 && q->due[q->head] <= now) {
@@ -292,18 +316,19 @@ int32_t sg_plant_gripper_run(sg_plant_gripper_t *self, uint32_t duration_us)
     uint32_t left = duration_us;
     while (left > 0 && !self->diverged) {
         const uint32_t chunk = left < CHUNK_US ? left : CHUNK_US;
-        const uint64_t now = self->board.time_us;
+        const uint64_t now = self->time_us;
         size_t n;
-        while ((n = delay_pop(&self->to_device, now, buf, sizeof buf)) > 0) {
+        while ((n = sg_plant_delay_pop(&self->to_device, now, buf, sizeof buf)) > 0) {
             (void)sg_sim_gripper_host_write(&self->board, buf, n);
         }
-        sg_sim_gripper_run(&self->board, chunk);
+        sg_sim_gripper_run(&self->board, sg_plant_clock_advance(&self->clock[0], chunk));
+        self->time_us += chunk;
         if (self->has_velsense) { feed_velsense(self, chunk); }
         while ((n = sg_sim_gripper_host_read(&self->board, buf, sizeof buf)) > 0) {
-            delay_push(&self->to_host, buf, n, self->board.time_us + self->cfg.link_latency_us, NULL);
+            sg_plant_delay_push(&self->to_host, buf, n, self->time_us + self->cfg.link_latency_us, NULL);
         }
         const uint64_t period = 1000000u / self->cfg.ft_rate_hz;
-        while (self->next_ft_us <= self->board.time_us) {
+        while (self->next_ft_us <= self->time_us) {
             sample_ft(self, self->next_ft_us);
             self->next_ft_us += period;
         }
@@ -315,18 +340,18 @@ int32_t sg_plant_gripper_run(sg_plant_gripper_t *self, uint32_t duration_us)
 size_t sg_plant_gripper_host_write(sg_plant_gripper_t *self, const uint8_t *data, size_t len)
 {
     size_t accepted = 0;
-    delay_push(&self->to_device, data, len, self->board.time_us + self->cfg.link_latency_us, &accepted);
+    sg_plant_delay_push(&self->to_device, data, len, self->time_us + self->cfg.link_latency_us, &accepted);
     return accepted;
 }
 
 size_t sg_plant_gripper_host_read(sg_plant_gripper_t *self, uint8_t *data, size_t cap)
 {
-    return delay_pop(&self->to_host, self->board.time_us, data, cap);
+    return sg_plant_delay_pop(&self->to_host, self->time_us, data, cap);
 }
 
 static int visible(const sg_plant_gripper_t *self, const sg_plant_ft_sample_t *s)
 {
-    return (uint32_t)((uint32_t)self->board.time_us - s->time_us) >= self->cfg.ft_latency_us;  // wrap-safe
+    return (uint32_t)((uint32_t)self->time_us - s->time_us) >= self->cfg.ft_latency_us;  // wrap-safe
 }
 
 int32_t sg_plant_gripper_ft_latest(const sg_plant_gripper_t *self, sg_plant_ft_sample_t *out)

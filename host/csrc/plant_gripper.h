@@ -38,7 +38,11 @@ typedef struct sg_plant_gripper_config {
     uint32_t ft_rate_hz;   ///< F/T sample rate, 1..7000
     uint32_t ft_latency_us;///< sample age when the host sees it (sensor filter + UDP), µs
     uint32_t link_latency_us; ///< host ↔ gripper byte latency each way (USB), µs
-    uint64_t seed;         ///< noise seed
+    uint64_t seed;         ///< noise seed (and, with independent_clocks, the boards' crystals)
+    uint8_t independent_clocks; ///< 1: the gripper board and each velocity-sensor board run on their own
+                                ///< crystal (a rate offset uniform in ±100 ppm drawn from seed) and the
+                                ///< velocity boards' 120 Hz windows and the F/T sampling start at a random
+                                ///< phase; 0: every board on the plant clock, in phase
 } sg_plant_gripper_config_t;
 
 /// A table under the object (the exploration moves push the object against it): a plane at distance
@@ -72,8 +76,33 @@ typedef struct sg_plant_delay {
     uint32_t len;
 } sg_plant_delay_t;
 
+/// Queues n bytes released at time `due` (µs, non-decreasing between calls); *accepted (may be NULL): how
+/// many fitted.
+void sg_plant_delay_push(sg_plant_delay_t *q, const uint8_t *data, size_t n, uint64_t due, size_t *accepted);
+
+/// Takes up to cap bytes whose release time is ≤ now (µs), oldest first; returns how many.
+size_t sg_plant_delay_pop(sg_plant_delay_t *q, uint64_t now, uint8_t *out, size_t cap);
+
+/// Release time of the oldest queued byte, µs, or UINT64_MAX when empty.
+uint64_t sg_plant_delay_next_due(const sg_plant_delay_t *q);
+
+/// A board's crystal: board time advances (1 + ppm·10⁻⁶) × plant time, rounded down from the totals (no
+/// drift from rounding the chunks).
+typedef struct sg_plant_clock {
+    double ppm;            ///< rate offset, parts per million
+    uint64_t plant_us;     ///< plant time given to the board so far, µs
+    uint64_t board_us;     ///< board time given so far, µs
+} sg_plant_clock_t;
+
+/// The board time (µs) to run for `plant_us` more plant time.
+uint32_t sg_plant_clock_advance(sg_plant_clock_t *clock, uint32_t plant_us);
+
 typedef struct sg_plant_gripper {
     sg_plant_gripper_config_t cfg;
+    uint64_t time_us;      ///< plant time, µs (starts at the gripper board's time after its boot)
+    sg_plant_clock_t clock[3];     ///< crystals of the gripper board and of finger 1's, 2's velocity board
+    double velsense_phase_us[2];   ///< where each velocity board's first window ends after it was added, µs
+    double board_to_plant;         ///< plant seconds per gripper-board second, 1/(1 + ppm·10⁻⁶)
     sg_sim_gripper_t board;
     double c_p;            ///< pad closing, m
     double v_p;            ///< pad closing velocity, m/s

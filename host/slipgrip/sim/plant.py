@@ -39,6 +39,7 @@ class GraspPlantConfig:
     ft_latency_us: int = 754     # identified: sensor filter + UDP + host scheduling
     link_latency_us: int = 1659  # identified: USB CDC + firmware loop, each way
     seed: int = 1
+    independent_clocks: int = 1  # every board its own crystal (±100 ppm) and start phase, seeded from seed
 
 
 class GripperPlant:
@@ -175,7 +176,7 @@ class GripperPlant:
 
     @property
     def time_us(self) -> int:
-        return int(self._c.board.time_us)
+        return int(self._c.time_us)
 
     def run(self, duration_us: int) -> None:
         if lib.sg_plant_gripper_run(self._c, int(duration_us)) != 0:
