@@ -4,16 +4,27 @@
 #include "sim_gripper.h"
 #include "sim_velsense.h"
 
+#include <arpa/inet.h>
 #include <errno.h>
 #include <fcntl.h>
-#include <poll.h>
+#include <netinet/in.h>
 #include <pthread.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/socket.h>
 #include <time.h>
 #include <unistd.h>
+#ifdef __linux__
+#include <sys/prctl.h>
+#endif
 
-enum { CHUNK = 4096, BACKLOG = 8192, MAX_CATCH_UP_US = 50000, CHANNELS = 4 };
+enum { CHUNK = 4096, BACKLOG = 8192, MAX_CATCH_UP_US = 50000, CHANNELS = 4, BOXES = 2 };
+
+/// One direction of a USB link: bytes wait for their frame.
+typedef struct link_dir {
+    sg_plant_delay_t q;
+    uint64_t last_due;
+} link_dir_t;
 
 /// One pty and the link of the simulation it carries.
 typedef struct channel {
@@ -26,13 +37,29 @@ typedef struct channel {
     size_t (*read)(void *ctx, uint8_t *data, size_t cap);
     uint8_t pending[BACKLOG];
     size_t pending_len;
+    uint32_t frame_us;      ///< USB frame period (0: no latency)
+    uint32_t jitter_us;
+    uint64_t link_rng;
+    link_dir_t to_board;
+    link_dir_t to_host;
 } channel_t;
+
+typedef struct box_entry {
+    sg_sim_netft_t *box;
+    sg_plant_gripper_t *plant;
+    uint32_t finger;
+} box_entry_t;
 
 struct sg_sim_pump {
     void *board;
     void (*run)(void *board, uint32_t duration_us);
     channel_t ch[CHANNELS];
     int channels;
+    box_entry_t boxes[BOXES];
+    int n_boxes;
+    int truth_fd;
+    sg_plant_gripper_t *truth_plant;
+    volatile uint32_t new_sessions;
     uint32_t period_us;
     pthread_t thread;
     pthread_mutex_t mutex;
@@ -42,14 +69,16 @@ struct sg_sim_pump {
     uint64_t rng;
 };
 
-static uint32_t next_random(sg_sim_pump_t *self)
+static uint32_t xorshift(uint64_t *s)
 {
-    // xorshift64*: fault injection only needs a cheap, seedable stream
-    self->rng ^= self->rng >> 12;
-    self->rng ^= self->rng << 25;
-    self->rng ^= self->rng >> 27;
-    return (uint32_t)((self->rng * 0x2545F4914F6CDD1DULL) >> 32);
+    // xorshift64*: fault injection and link jitter only need a cheap, seedable stream
+    *s ^= *s >> 12;
+    *s ^= *s << 25;
+    *s ^= *s >> 27;
+    return (uint32_t)((*s * 0x2545F4914F6CDD1DULL) >> 32);
 }
+
+static uint32_t next_random(sg_sim_pump_t *self) { return xorshift(&self->rng); }
 
 /// Applies the channel's line faults to n bytes in place; returns how many are left.
 static size_t line_faults(sg_sim_pump_t *self, channel_t *c, uint8_t *data, size_t n)
@@ -76,6 +105,20 @@ static uint64_t monotonic_us(void)
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
     return (uint64_t)ts.tv_sec * 1000000u + (uint64_t)ts.tv_nsec / 1000u;
+}
+
+/// Queues bytes of one direction for the next USB frame after now (plus jitter), in order.
+static void link_push(channel_t *c, link_dir_t *d, const uint8_t *data, size_t n, uint64_t now)
+{
+    if (n == 0) { return; }
+    uint64_t due = now;
+    if (c->frame_us > 0) {
+        due = (now / c->frame_us + 1u) * c->frame_us;
+        if (c->jitter_us > 0) { due += xorshift(&c->link_rng) % (c->jitter_us + 1u); }
+    }
+    if (due < d->last_due) { due = d->last_due; }
+    d->last_due = due;
+    sg_plant_delay_push(&d->q, data, n, due, NULL);  // beyond 16 KiB in flight a USB host would NAK: lost
 }
 
 /// Writes what the pty takes; keeps up to BACKLOG bytes for a slow reader and drops the oldest beyond.
@@ -113,52 +156,112 @@ static void push_out(sg_sim_pump_t *self, channel_t *c, uint8_t *data, size_t n)
     }
 }
 
+static void serve_boxes(sg_sim_pump_t *self, uint64_t now)
+{
+    for (int k = 0; k < self->n_boxes; k++) {
+        box_entry_t *e = &self->boxes[k];
+        double w[6] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
+        sg_plant_ft_sample_t s;
+        if (sg_plant_gripper_ft_latest(e->plant, &s)) {
+            for (int a = 0; a < 6; a++) { w[a] = (double)s.wrench[e->finger][a]; }
+        }
+        const uint64_t clients = e->box->stats.new_clients;
+        (void)sg_sim_netft_receive(e->box, now, w);
+        if (e->box->stats.new_clients != clients && e->plant->board.app.state != SG_GRIPPER_ARMED) {
+            self->new_sessions++;
+        }
+        (void)sg_sim_netft_service(e->box, now, w);
+    }
+}
+
+static void put_le_double(uint8_t *p, double v)
+{
+    uint64_t u;
+    memcpy(&u, &v, sizeof u);
+    for (int i = 0; i < 8; i++) { p[i] = (uint8_t)(u >> (8 * i)); }
+}
+
+static void serve_truth(sg_sim_pump_t *self)
+{
+    if (self->truth_fd < 0) { return; }
+    uint8_t req[64];
+    struct sockaddr_in from;
+    socklen_t flen = sizeof from;
+    while (recvfrom(self->truth_fd, req, sizeof req, 0, (struct sockaddr *)&from, &flen) >= 0) {
+        if (from.sin_family == AF_INET && (ntohl(from.sin_addr.s_addr) >> 24) == 127u) {
+            const sg_plant_gripper_t *p = self->truth_plant;
+            uint8_t out[32];
+            for (int i = 0; i < 3; i++) { put_le_double(out + 8 * i, p->object.pose[i]); }
+            put_le_double(out + 24, (double)p->time_us * 1e-6);
+            (void)sendto(self->truth_fd, out, sizeof out, 0, (const struct sockaddr *)&from, flen);
+        }
+        flen = sizeof from;
+    }
+}
+
 static void *pump_main(void *arg)
 {
     sg_sim_pump_t *self = arg;
     uint8_t buf[CHUNK];
+#ifdef PR_SET_TIMERSLACK
+    (void)prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);  // wake at the due record, not 50 µs later
+#endif
     uint64_t last = monotonic_us();
     while (self->running) {
-        struct pollfd p[CHANNELS];
-        int n_ch;
         pthread_mutex_lock(&self->mutex);
-        n_ch = self->channels;
-        for (int i = 0; i < n_ch; i++) {
-            p[i].fd = self->ch[i].fd;
-            p[i].events = POLLIN;
-            p[i].revents = 0;
-        }
-        pthread_mutex_unlock(&self->mutex);
-        int ready = poll(p, (nfds_t)n_ch, 0);
-        if (ready <= 0) {
-            struct timespec ts = {.tv_sec = 0, .tv_nsec = (long)self->period_us * 1000L};
-            nanosleep(&ts, NULL);
-        }
-        pthread_mutex_lock(&self->mutex);
-        for (int i = 0; i < n_ch; i++) {
+        const uint64_t now = monotonic_us();
+        const uint8_t stalled = self->stalled;
+        for (int i = 0; i < self->channels; i++) {
             channel_t *c = &self->ch[i];
-            const ssize_t r = c->fd < 0 ? -1 : read(c->fd, buf, sizeof buf);  // EAGAIN / EIO (no client): no data
-            if (r > 0 && !self->stalled) {
-                const size_t kept = line_faults(self, c, buf, (size_t)r);
-                (void)c->write(c->ctx, buf, kept);
+            ssize_t r;
+            // EAGAIN / EIO (no client): no data. A stalled board drops what arrives
+            while (c->fd >= 0 && (r = read(c->fd, buf, sizeof buf)) > 0) {
+                if (!stalled) { link_push(c, &c->to_board, buf, line_faults(self, c, buf, (size_t)r), now); }
             }
         }
-        const uint64_t now = monotonic_us();
         uint64_t elapsed = now - last;
         last = now;
         if (elapsed > MAX_CATCH_UP_US) { elapsed = MAX_CATCH_UP_US; }  // after a suspend, do not fast-forward
-        if (!self->stalled && elapsed > 0) {
-            self->run(self->board, (uint32_t)elapsed);
-            for (int i = 0; i < n_ch; i++) {
+        if (!stalled) {
+            for (int i = 0; i < self->channels; i++) {
+                channel_t *c = &self->ch[i];
+                size_t n;
+                while ((n = sg_plant_delay_pop(&c->to_board.q, now, buf, sizeof buf)) > 0) {
+                    (void)c->write(c->ctx, buf, n);
+                }
+            }
+            if (elapsed > 0) { self->run(self->board, (uint32_t)elapsed); }
+            for (int i = 0; i < self->channels; i++) {
                 channel_t *c = &self->ch[i];
                 size_t got;
                 do {
                     got = c->read(c->ctx, buf, sizeof buf);
-                    push_out(self, c, buf, got);
+                    link_push(c, &c->to_host, buf, got, now);
                 } while (got == sizeof buf);
             }
         }
+        uint64_t next = now + self->period_us;
+        for (int i = 0; i < self->channels; i++) {
+            channel_t *c = &self->ch[i];
+            size_t n;
+            while ((n = sg_plant_delay_pop(&c->to_host.q, now, buf, sizeof buf)) > 0) { push_out(self, c, buf, n); }
+            if (c->pending_len > 0) { push_out(self, c, buf, 0); }
+            const uint64_t a = sg_plant_delay_next_due(&c->to_host.q), b = sg_plant_delay_next_due(&c->to_board.q);
+            if (a < next) { next = a; }
+            if (b < next) { next = b; }
+        }
+        serve_boxes(self, monotonic_us());
+        serve_truth(self);
+        for (int k = 0; k < self->n_boxes; k++) {
+            const uint64_t due = sg_sim_netft_next_due(self->boxes[k].box);
+            if (due < next) { next = due; }
+        }
         pthread_mutex_unlock(&self->mutex);
+        // sleep to the next event: a due record or byte, or one period (the plant keeps up with the clock)
+        if (next > monotonic_us()) {
+            struct timespec ts = {.tv_sec = (time_t)(next / 1000000u), .tv_nsec = (long)(next % 1000000u) * 1000L};
+            while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL) == EINTR) {}
+        }
     }
     return NULL;
 }
@@ -174,6 +277,10 @@ static int32_t add_channel(sg_sim_pump_t *self, int fd, void *ctx,
     c->ctx = ctx;
     c->write = wr;
     c->read = rd;
+    c->frame_us = 1000u;
+    c->jitter_us = 100u;
+    const uint64_t k = (uint64_t)(unsigned)self->channels + 1u;
+    c->link_rng = k * (uint64_t)0x9E3779B97F4A7C15ULL;
     self->channels++;
     return 0;
 }
@@ -189,6 +296,7 @@ sg_sim_pump_t *sg_sim_pump_start(const sg_sim_pump_board_t *board, int master_fd
     self->run = board->run;
     (void)add_channel(self, master_fd, board->board, board->write, board->read);
     self->period_us = period_us > 0 ? period_us : 200u;
+    self->truth_fd = -1;
     self->running = 1;
     pthread_mutex_init(&self->mutex, NULL);
     if (pthread_create(&self->thread, NULL, pump_main, self) != 0) {
@@ -230,6 +338,7 @@ int32_t sg_sim_pump_set_fd(sg_sim_pump_t *self, uint32_t channel, int fd)
     pthread_mutex_lock(&self->mutex);
     self->ch[channel].fd = fd;
     self->ch[channel].pending_len = 0;
+    self->ch[channel].to_host.q.len = 0;  // bytes in flight on a pulled cable are lost
     pthread_mutex_unlock(&self->mutex);
     return 0;
 }
@@ -240,6 +349,7 @@ void sg_sim_pump_stop(sg_sim_pump_t *self)
     self->running = 0;
     pthread_join(self->thread, NULL);
     pthread_mutex_destroy(&self->mutex);
+    if (self->truth_fd >= 0) { (void)close(self->truth_fd); }
     free(self);
 }
 
@@ -316,4 +426,94 @@ int32_t sg_sim_pump_plant_ft_latest(sg_sim_pump_t *self, const struct sg_plant_g
     const int32_t got = sg_plant_gripper_ft_latest(plant, out);
     pthread_mutex_unlock(&self->mutex);
     return got;
+}
+
+int32_t sg_sim_pump_set_link(sg_sim_pump_t *self, uint32_t channel, uint32_t frame_us, uint32_t jitter_us,
+                             uint64_t seed)
+{
+    if (self == NULL || channel >= (uint32_t)self->channels || (frame_us > 0 && jitter_us >= frame_us)) { return -1; }
+    pthread_mutex_lock(&self->mutex);
+    channel_t *c = &self->ch[channel];
+    c->frame_us = frame_us;
+    c->jitter_us = frame_us > 0 ? jitter_us : 0u;
+    c->link_rng = seed != 0 ? seed : 0x9E3779B97F4A7C15ULL;
+    pthread_mutex_unlock(&self->mutex);
+    return 0;
+}
+
+int32_t sg_sim_pump_add_plant_netft(sg_sim_pump_t *self, struct sg_plant_gripper *plant, uint32_t finger,
+                                    sg_sim_netft_t *box)
+{
+    if (self == NULL || plant == NULL || box == NULL || finger > 1) { return -1; }
+    pthread_mutex_lock(&self->mutex);
+    int32_t k = -1;
+    if (self->n_boxes < BOXES) {
+        k = self->n_boxes++;
+        self->boxes[k].box = box;
+        self->boxes[k].plant = plant;
+        self->boxes[k].finger = finger;
+    }
+    pthread_mutex_unlock(&self->mutex);
+    return k;
+}
+
+static sg_sim_netft_t *box_at(const sg_sim_pump_t *self, uint32_t box)
+{
+    return self != NULL && box < (uint32_t)self->n_boxes ? self->boxes[box].box : NULL;
+}
+
+int32_t sg_sim_pump_netft_faults(sg_sim_pump_t *self, uint32_t box, sg_sim_netft_faults_t *get,
+                                 const sg_sim_netft_faults_t *set)
+{
+    sg_sim_netft_t *b = box_at(self, box);
+    if (b == NULL) { return -1; }
+    pthread_mutex_lock(&self->mutex);
+    if (get != NULL) { *get = b->faults; }
+    if (set != NULL) { b->faults = *set; }
+    pthread_mutex_unlock(&self->mutex);
+    return 0;
+}
+
+int32_t sg_sim_pump_netft_stats(sg_sim_pump_t *self, uint32_t box, sg_sim_netft_stats_t *out)
+{
+    sg_sim_netft_t *b = box_at(self, box);
+    if (b == NULL || out == NULL) { return -1; }
+    pthread_mutex_lock(&self->mutex);
+    *out = b->stats;
+    pthread_mutex_unlock(&self->mutex);
+    return 0;
+}
+
+int32_t sg_sim_pump_netft_trip_monitor(sg_sim_pump_t *self, uint32_t box)
+{
+    sg_sim_netft_t *b = box_at(self, box);
+    if (b == NULL) { return -1; }
+    pthread_mutex_lock(&self->mutex);
+    sg_sim_netft_trip_monitor(b);
+    pthread_mutex_unlock(&self->mutex);
+    return 0;
+}
+
+uint32_t sg_sim_pump_new_sessions(const sg_sim_pump_t *self) { return self->new_sessions; }
+
+int32_t sg_sim_pump_serve_truth(sg_sim_pump_t *self, struct sg_plant_gripper *plant)
+{
+    if (self == NULL || plant == NULL || self->truth_fd >= 0) { return -1; }
+    const int fd = socket(AF_INET, SOCK_DGRAM, 0);
+    if (fd < 0) { return -1; }
+    struct sockaddr_in a;
+    memset(&a, 0, sizeof a);
+    a.sin_family = AF_INET;
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    socklen_t alen = sizeof a;
+    if (bind(fd, (const struct sockaddr *)&a, sizeof a) != 0 || getsockname(fd, (struct sockaddr *)&a, &alen) != 0 ||
+        fcntl(fd, F_SETFL, fcntl(fd, F_GETFL) | O_NONBLOCK) != 0) {
+        (void)close(fd);
+        return -1;
+    }
+    pthread_mutex_lock(&self->mutex);
+    self->truth_plant = plant;
+    self->truth_fd = fd;
+    pthread_mutex_unlock(&self->mutex);
+    return (int32_t)ntohs(a.sin_port);
 }

@@ -7,6 +7,7 @@
 
 #include <stddef.h>
 #include <stdint.h>
+#include "sim_netft.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -83,6 +84,43 @@ int32_t sg_sim_pump_apply_wrist(sg_sim_pump_t *self, struct sg_plant_gripper *pl
 /// sg_plant_gripper_ft_latest with the pump paused: 1 with a sample in *out, 0 before the first.
 int32_t sg_sim_pump_plant_ft_latest(sg_sim_pump_t *self, const struct sg_plant_gripper *plant,
                                     struct sg_plant_ft_sample *out);
+
+/// USB full-speed link of `channel` (numbered as for sg_sim_pump_set_line_faults): the bytes of each
+/// direction are released at the next frame boundary of the host's CLOCK_MONOTONIC (a multiple of frame_us)
+/// plus a seeded jitter uniform in 0..jitter_us, never out of order. frame_us 0: no added latency.
+/// Every channel starts with 1000 µs frames and 0..100 µs jitter. Returns 0, or −1 (bad channel,
+/// jitter_us ≥ frame_us when frame_us > 0).
+int32_t sg_sim_pump_set_link(sg_sim_pump_t *self, uint32_t channel, uint32_t frame_us, uint32_t jitter_us,
+                             uint64_t seed);
+
+/// Serves a simulated Net F/T box (sim_netft.h, socket opened with sg_sim_netft_open) from the pump thread:
+/// its requests are read and its records sent there, each record with finger `finger`'s (0, 1) newest
+/// visible F/T wrench of `plant` (sg_plant_gripper_ft_latest) at the record's send time. Up to two boxes;
+/// the box must outlive the pump. Returns the box's index (0, 1), or −1.
+int32_t sg_sim_pump_add_plant_netft(sg_sim_pump_t *self, struct sg_plant_gripper *plant, uint32_t finger,
+                                    sg_sim_netft_t *box);
+
+/// Box `box`'s fault switches under the pump's lock: copies them to *get (if not NULL), then sets them
+/// from *set (if not NULL). Returns 0, or −1 (no such box).
+int32_t sg_sim_pump_netft_faults(sg_sim_pump_t *self, uint32_t box, sg_sim_netft_faults_t *get,
+                                 const sg_sim_netft_faults_t *set);
+
+/// Copy of box `box`'s counters under the pump's lock. Returns 0, or −1 (no such box).
+int32_t sg_sim_pump_netft_stats(sg_sim_pump_t *self, uint32_t box, sg_sim_netft_stats_t *out);
+
+/// sg_sim_netft_trip_monitor under the pump's lock. Returns 0, or −1 (no such box).
+int32_t sg_sim_pump_netft_trip_monitor(sg_sim_pump_t *self, uint32_t box);
+
+/// New host sessions seen so far. Rule: a start command (0x0002/0x0003/0x0004) on a served box from a
+/// client address:port that was not that box's client (each host session opens new UDP sockets), while
+/// the plant's gripper firmware is not armed. The caller polls it and resets the scene when it grows.
+uint32_t sg_sim_pump_new_sessions(const sg_sim_pump_t *self);
+
+/// Ground-truth endpoint of `plant` (not a device): a UDP socket on 127.0.0.1, ephemeral port, served by the
+/// pump thread. Any datagram from loopback is answered with 32 bytes, four little-endian IEEE-754 doubles:
+/// the object's pose x (m), y (m), θ (rad) in {M} (sg_plant_object_t.pose) and the plant time (s).
+/// Returns the port (1..65535), or −1.
+int32_t sg_sim_pump_serve_truth(sg_sim_pump_t *self, struct sg_plant_gripper *plant);
 
 /// Stops and joins the thread and frees the pump (the fd stays open).
 void sg_sim_pump_stop(sg_sim_pump_t *self);
