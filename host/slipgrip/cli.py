@@ -81,6 +81,10 @@ def _sim_serve(args: argparse.Namespace) -> int:
             print(f"virtual gripper: {vp.gripper.port}   (in the grasp plant; open with --gripper "
                   f"serial://{vp.gripper.port})", flush=True)
             print(f"virtual F/T: {' '.join(vp.ft_urls)}   (open with --ft {','.join(vp.ft_urls)})", flush=True)
+            print(f"virtual truth: {vp.truth_url}   (ground truth, not a device: any datagram is answered with "
+                  f"4 little-endian doubles, object x, y (m), θ (rad) and plant time (s))", flush=True)
+            print("scene: each new host session (a Net F/T start from a new client address:port while the "
+                  "gripper is not armed) finds the object re-placed between the fingers", flush=True)
             print(f"virtual arm: {vp.robot_url}   (a simulated UR controller moving the object; open with "
                   f"--robot {vp.robot_url})", flush=True)
             for finger, port in enumerate(vp.velsense_ports, 1):
@@ -91,12 +95,12 @@ def _sim_serve(args: argparse.Namespace) -> int:
         print(f"virtual {d.kind}: {d.port}   (open with --{d.kind} serial://{d.port})", flush=True)
     stop = []
     signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
-    # a full garbage collection would stall the simulated devices' threads (the Net F/T boxes, the arm) for
-    # tens of ms: freeze what exists and collect the young generations here, between sleeps
+    # the devices run in C; a full garbage collection would still stall the simulated arm's and the wrist's
+    # threads for tens of ms: freeze what exists and collect the young generations here, between sleeps
     gc.collect()
     gc.freeze()
     gc.disable()
-    sys.setswitchinterval(0.0005)  # the boxes' and the arm's threads take turns at sub-millisecond steps
+    sys.setswitchinterval(0.0005)  # the arm's and the wrist's threads take turns at sub-millisecond steps
     try:
         while not stop and (args.seconds is None or time.monotonic() < start + args.seconds):
             time.sleep(0.2)

@@ -5,8 +5,12 @@ from __future__ import annotations
 
 import json
 import os
+import socket
+import struct
 import threading
+import time
 import tty
+from dataclasses import dataclass
 from pathlib import Path
 
 from slipgrip._core import ffi, lib
@@ -60,10 +64,11 @@ class VirtualDevice:
         if register:
             self._register()
 
-    def _register(self) -> None:
+    def _register(self, **extra) -> None:
+        """Writes the registry entry: kind, port, pid and `extra` (a plant's gripper adds "truth")."""
         REGISTRY.mkdir(parents=True, exist_ok=True)
         self._registry_file = REGISTRY / f"{self.kind}-{os.getpid()}-{id(self):x}.json"
-        self._registry_file.write_text(json.dumps({"kind": self.kind, "port": self.port, "pid": os.getpid()}))
+        self._registry_file.write_text(json.dumps({"kind": self.kind, "port": self.port, "pid": os.getpid(), **extra}))
 
     @property
     def dropped_to_host(self) -> int:
@@ -159,11 +164,119 @@ def registered_devices() -> list[dict]:
     return out
 
 
+@dataclass(frozen=True)
+class PumpedNetFTStats:
+    records_sent: int  # records generated (the rdt_sequence numbers used, dropped ones included)
+    packets_sent: int  # datagrams put on the wire (duplicates included, dropped excluded)
+    dropped: int  # datagrams dropped by the drop_rate fault
+    duplicated: int  # datagrams sent twice
+    reordered: int  # datagrams held back and sent after their successor
+    takeovers: int  # start commands from a new address that took the stream over
+    requests: int  # valid RDT requests received
+    bad_requests: int  # datagrams that were not valid requests
+    overruns: int  # schedule resyncs after falling more than 50 ms behind
+    new_clients: int  # starts from an address that was not the client
+    streaming_s: float  # time spent streaming (not paused)
+    achieved_rate_hz: float  # records_sent / streaming_s
+    max_lateness_s: float  # worst lateness of a record against the box's grid, as the pump sent it
+
+
+class PumpedNetFT:
+    """A simulated Net F/T box in C (host/csrc/sim_netft.c) served by a plant's pump thread: no Python runs
+    to answer requests or send records. `url` is what a NetFTClient opens. The fault switches are
+    properties written into C under the pump's lock: drop_rate, reorder_rate, duplicate_rate, status_bits,
+    paused. The box's crystal (rate_hz × (1 + ppm·10⁻⁶), start phase) is drawn from `seed`."""
+
+    _FAULTS = ("drop_rate", "reorder_rate", "duplicate_rate", "status_bits", "paused")
+
+    def __init__(self, pump, plant_c, finger: int, seed: int, rate_hz: float = 1000.0) -> None:
+        self._pump = pump
+        self._c = ffi.new("sg_sim_netft_t *")
+        cfg = ffi.new("sg_sim_netft_config_t *")
+        lib.sg_sim_netft_default_config(cfg, seed)
+        cfg.phase_us = cfg.phase_us * cfg.rate_hz / rate_hz
+        cfg.rate_hz = rate_hz
+        # the pump's clock is CLOCK_MONOTONIC, as time.monotonic_ns on Linux
+        if lib.sg_sim_netft_init(self._c, cfg, time.monotonic_ns() // 1000) != 0:
+            raise ValueError(f"bad Net F/T box configuration (rate_hz {rate_hz})")
+        if lib.sg_sim_netft_open(self._c) != 0:
+            raise OSError(ffi.errno, "cannot open the simulated Net F/T box's UDP socket")
+        self.host, self.port = "127.0.0.1", int(self._c.port)
+        self.rate_hz, self.ppm = float(cfg.rate_hz), float(cfg.ppm)
+        self._index = lib.sg_sim_pump_add_plant_netft(pump, plant_c, finger, self._c)
+        if self._index < 0:
+            lib.sg_sim_netft_close(self._c)
+            raise RuntimeError("the pump serves two Net F/T boxes at most")
+
+    @property
+    def url(self) -> str:
+        return f"netft://{self.host}:{self.port}"
+
+    def _faults(self):
+        f = ffi.new("sg_sim_netft_faults_t *")
+        lib.sg_sim_pump_netft_faults(self._pump, self._index, f, ffi.NULL)
+        return f
+
+    def __getattr__(self, name: str):
+        if name in PumpedNetFT._FAULTS:
+            value = getattr(self._faults(), name)
+            return bool(value) if name == "paused" else value
+        raise AttributeError(name)
+
+    def __setattr__(self, name: str, value) -> None:
+        if name not in PumpedNetFT._FAULTS:
+            object.__setattr__(self, name, value)
+            return
+        if name.endswith("_rate") and not 0.0 <= float(value) <= 1.0:
+            raise ValueError(f"{name} must be in [0, 1], got {value!r}")
+        # read-modify-write under the pump's lock is two calls: fine, only Python writes the switches
+        f = self._faults()
+        setattr(f, name, int(value) if name in ("status_bits", "paused") else float(value))
+        lib.sg_sim_pump_netft_faults(self._pump, self._index, ffi.NULL, f)
+
+    def trip_monitor(self) -> None:
+        """Latch a monitor (threshold) condition, status 0x80010000, until a reset-threshold-latch command."""
+        lib.sg_sim_pump_netft_trip_monitor(self._pump, self._index)
+
+    def counts_of(self, wrench):
+        """N, N·m -> the int32 counts this box encodes (before bias)."""
+        import numpy as np
+
+        w = ffi.new("double[6]", [float(v) for v in np.asarray(wrench, dtype=float).reshape(6)])
+        out = ffi.new("int32_t[6]")
+        lib.sg_sim_netft_counts(self._c, w, out)
+        return np.array(list(out), dtype=np.int64)
+
+    def stats(self) -> PumpedNetFTStats:
+        st = ffi.new("sg_sim_netft_stats_t *")
+        lib.sg_sim_pump_netft_stats(self._pump, self._index, st)
+        streaming_s = st.streaming_us * 1e-6
+        return PumpedNetFTStats(st.records_sent, st.packets_sent, st.dropped, st.duplicated, st.reordered,
+                                st.takeovers, st.requests, st.bad_requests, st.overruns, st.new_clients, streaming_s,
+                                st.records_sent / streaming_s if streaming_s > 0 else 0.0, st.max_lateness_us * 1e-6)
+
+    def close(self) -> None:
+        """Closes the socket; call after the pump stopped."""
+        lib.sg_sim_netft_close(self._c)
+
+    def __repr__(self) -> str:
+        return f"PumpedNetFT({self.url!r}, rate_hz={self.rate_hz:g}, ppm={self.ppm:+.1f})"
+
+
 class VirtualPlant:
     """The grasp plant in real time: its gripper board behind a pty, its two F/T sensors as simulated
-    Net F/T boxes on loopback UDP and, with an object, each finger's velocity-sensor board behind its own
-    pty — all fed by the same physics in one C thread. The link latency of the lockstep model is dropped
+    Net F/T boxes on loopback UDP (C, sim_netft.c) and, with an object, each finger's velocity-sensor board
+    behind its own pty — all fed by the same physics and served in one C thread (sim_pump.c), with USB
+    full-speed framing (1 ms frames + jitter) on the ptys. The link latency of the lockstep model is dropped
     here: the ptys are the real links.
+
+    New host session, new scene: with `reset_on_session` (default) the object is re-placed (place_object)
+    whenever a host session starts — detected in C when a Net F/T box gets a start command from a client
+    address:port that was not its client (every session opens new UDP sockets) while the gripper firmware is
+    not armed. `reset_scene()` does the same explicitly.
+
+    Ground truth (`truth_url`, udp://127.0.0.1:PORT; a `PlantTruth` reads it): any datagram is answered with
+    four little-endian doubles: object pose x (m), y (m), θ (rad) in {M} and the plant time (s).
 
     With an object, `robot` is a SimulatedRobot on the wall clock whose wrist moves the object (gravity,
     acceleration, and the table it stood on, which stays in the world where it was), applied by a Python
@@ -171,14 +284,15 @@ class VirtualPlant:
     pass it to Gripper.open(robot=...) and the exploration and slip controllers work in real time."""
 
     def __init__(self, config=None, register: bool = False, obj: str | None = "wood",
-                 wrist_period: float = 0.002, overrides: dict | None = None, arm: str = "sim") -> None:
+                 wrist_period: float = 0.002, overrides: dict | None = None, arm: str = "sim",
+                 reset_on_session: bool = True) -> None:
         """arm "sim": `robot` is a SimulatedRobot in this process; "ur": a simulated UR controller on
-        loopback moves the wrist, open it with `robot_url` (ur://…) as the host would a real arm."""
+        loopback moves the wrist, open it with `robot_url` (ur://…) as the host would a real arm.
+        reset_on_session False: a new host session finds the object where the last one left it."""
         if arm not in ("sim", "ur"):
             raise ValueError(f"arm must be 'sim' or 'ur', got {arm!r}")
         import dataclasses
 
-        from slipgrip.sim.netft_box import SimulatedNetFT
         from slipgrip.sim.objects import GRASP_OBJECTS
         from slipgrip.sim.plant import GripperPlant
 
@@ -191,7 +305,7 @@ class VirtualPlant:
         if obj is not None:
             self.plant.set_object(obj, overrides)
             self.plant.add_velsense()
-        self.gripper = VirtualDevice("plant", board=self.plant, register=register)
+        self.gripper = VirtualDevice("plant", board=self.plant)
         if obj is not None:
             for finger in (0, 1):
                 master, slave = _raw_pty()
@@ -199,8 +313,17 @@ class VirtualPlant:
                 if lib.sg_sim_pump_add_plant_velsense(self.gripper._pump, self.plant.c, finger, master) != 0:
                     raise RuntimeError("cannot serve the velocity sensors")
                 self.velsense_ports.append(os.ttyname(slave))
-        self._samples = [ffi.new("sg_plant_ft_sample_t *") for _ in range(2)]
-        self.ft = [SimulatedNetFT(lambda k=k: self._wrench(k)) for k in range(2)]
+        seed = int(self.plant.config.seed)
+        self.ft = [PumpedNetFT(self.gripper._pump, self.plant.c, k, seed=1000 * seed + k + 1) for k in range(2)]
+        port = lib.sg_sim_pump_serve_truth(self.gripper._pump, self.plant.c)
+        if port < 0:
+            raise OSError("cannot open the virtual plant's truth endpoint")
+        self.truth_url = f"udp://127.0.0.1:{port}"
+        if register:
+            self.gripper._register(truth=self.truth_url, ft=self.ft_urls, velsense=self.velsense_ports)
+        self.reset_on_session = reset_on_session
+        self.scene_resets = 0
+        self._sessions_seen = 0
         self.robot: SimulatedRobot | None = None
         self.robot_url: str | None = None
         self.arm = None
@@ -226,6 +349,12 @@ class VirtualPlant:
                                                   name="virtual-wrist", daemon=True)
             self._wrist_thread.start()
 
+    def reset_scene(self) -> None:
+        """The documented explicit reset of a served scene: the object re-placed at rest between the fingers
+        on the table under the wrist (place_object), as a new host session gets it."""
+        self.place_object()
+        self.scene_resets += 1
+
     def place_object(self) -> None:
         """Puts the object back between the fingers, at rest, standing on the table under the wrist where
         it is now (between tests; the fingers must be open). Atomic with the wrist updates: both run under
@@ -244,6 +373,11 @@ class VirtualPlant:
     def _move_wrist(self, period: float) -> None:
         try:
             while not self._stop.wait(period):
+                sessions = int(lib.sg_sim_pump_new_sessions(self.gripper._pump))
+                if sessions != self._sessions_seen:  # raised by the pump thread: a new host session started
+                    self._sessions_seen = sessions
+                    if self.reset_on_session:
+                        self.reset_scene()
                 st = self._wrist_source.state()
                 # the table stays where the object stood: lowering the arm puts the object back on it.
                 # The pump copies the staged values in C: no Python runs while the simulation is paused
@@ -256,12 +390,6 @@ class VirtualPlant:
             self.wrist_error = e
             raise
 
-    def _wrench(self, finger: int):
-        sample = self._samples[finger]  # one per box: the boxes' threads read concurrently
-        if lib.sg_sim_pump_plant_ft_latest(self.gripper._pump, self.plant.c, sample) == 0:
-            return [0.0] * 6
-        return list(sample.wrench[finger])
-
     @property
     def ft_urls(self) -> list[str]:
         return [box.url for box in self.ft]
@@ -272,9 +400,9 @@ class VirtualPlant:
             self._wrist_thread.join()
         if self.arm is not None:
             self.arm.close()
+        self.gripper.close()  # stops the pump that serves the boxes
         for box in self.ft:
             box.close()
-        self.gripper.close()
         for fd in self._extra_fds:
             try:
                 os.close(fd)
@@ -288,10 +416,55 @@ class VirtualPlant:
         self.close()
 
 
+class PlantTruth:
+    """Client of a virtual plant's ground-truth endpoint (udp://127.0.0.1:PORT, VirtualPlant.truth_url): a
+    request datagram (any bytes) is answered with four little-endian float64: the object's pose x (m),
+    y (m), θ (rad) in {M} and the plant time (s). Not a device: a simulation's window for the host's
+    reports (true_distance)."""
+
+    REPLY = struct.Struct("<4d")
+
+    def __init__(self, url: str, timeout: float = 0.5) -> None:
+        host, _, port = url.removeprefix("udp://").rpartition(":")
+        self.url = url
+        self.address = (host or "127.0.0.1", int(port))
+        self.timeout = timeout
+
+    def sample(self) -> tuple[float, float, float, float]:
+        """(x, y, θ, plant time) now; TimeoutError when the plant does not answer within `timeout`."""
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+            s.settimeout(self.timeout)
+            s.sendto(b"pose", self.address)
+            data, _ = s.recvfrom(64)
+        if len(data) != self.REPLY.size:
+            raise ValueError(f"truth endpoint {self.url} answered {len(data)} bytes, not {self.REPLY.size}")
+        return self.REPLY.unpack(data)
+
+    def pose(self) -> tuple[float, float, float]:
+        """The object's (x, y, θ) in {M}: m, m, rad."""
+        return self.sample()[:3]
+
+    def __repr__(self) -> str:
+        return f"PlantTruth({self.url!r})"
+
+
+def plant_truth(gripper_url: str) -> PlantTruth | None:
+    """The truth endpoint of the served plant (slipgrip sim serve plant, any process) whose gripper is at
+    `gripper_url` (serial://PATH or PATH; the registered link or the pty it points to), or None when no
+    live served plant has that gripper."""
+    path = gripper_url.removeprefix("serial://")
+    wanted = {path, os.path.realpath(path)}
+    for entry in registered_devices():
+        port = entry.get("port", "")
+        if entry.get("truth") and ({port, os.path.realpath(port)} & wanted):
+            return PlantTruth(entry["truth"])
+    return None
+
+
 class ServedPlant:
     """`slipgrip sim serve plant` in a child process, as a rig would be: the host under test shares no
     interpreter (and no GIL) with the simulation. `gripper`, `ft`, `velsense` and `robot` (a simulated UR
-    arm that moves the object) are the URLs to open."""
+    arm that moves the object) are the URLs to open; `truth` (a PlantTruth) reads the object's pose."""
 
     def __init__(self, seconds: float = 600.0, timeout: float = 30.0, obj: str = "plastic") -> None:
         import subprocess
@@ -301,7 +474,8 @@ class ServedPlant:
                                        "--seconds", str(seconds), "--object", obj], stdout=subprocess.PIPE, text=True)
         self.velsense: list[str] = []
         self.gripper, self.ft, self.robot = "", [], ""
-        while len(self.velsense) < 2 or not self.robot:
+        self.truth: PlantTruth | None = None
+        while len(self.velsense) < 2 or not self.robot or self.truth is None:
             line = self._proc.stdout.readline()
             if not line:
                 self.close()
@@ -310,6 +484,8 @@ class ServedPlant:
                 self.gripper = "serial://" + line.split(":", 1)[1].split()[0]
             elif line.startswith("virtual F/T:"):
                 self.ft = line.split(":", 1)[1].split("(")[0].split()
+            elif line.startswith("virtual truth:"):
+                self.truth = PlantTruth(line.split(":", 1)[1].split()[0])
             elif line.startswith("virtual arm:"):
                 self.robot = line.split(":", 1)[1].split()[0]
             elif line.startswith("virtual velsense"):
