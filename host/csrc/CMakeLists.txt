@@ -21,8 +21,11 @@ if(NOT SG_WARNINGS)
 endif()
 
 # Simulation models (host only, never in firmware).
-add_library(sg_host_sim STATIC ${CMAKE_CURRENT_SOURCE_DIR}/sim_paw3205.c ${CMAKE_CURRENT_SOURCE_DIR}/plant_friction.c
-            ${CMAKE_CURRENT_SOURCE_DIR}/plant_object.c)
+set(SG_HOST_SIM_MODULES sim_paw3205 plant_friction plant_object sim_netft sim_board sim_motor sim_gripper sim_velsense
+    plant_gripper)
+list(TRANSFORM SG_HOST_SIM_MODULES PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/)
+list(TRANSFORM SG_HOST_SIM_MODULES APPEND .c)
+add_library(sg_host_sim STATIC ${SG_HOST_SIM_MODULES})
 target_include_directories(sg_host_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_options(sg_host_sim PRIVATE ${SG_WARNINGS})
 target_link_libraries(sg_host_sim PUBLIC sg_core m)
