@@ -202,7 +202,8 @@ int32_t sg_plant_gripper_init(sg_plant_gripper_t *self, const sg_plant_gripper_c
         for (int i = 0; i < 3; i++) { self->clock[i].ppm = 200.0 * uniform(&r) - 100.0; }
         for (int i = 0; i < 2; i++) { self->velsense_phase_us[i] = uniform(&r) * (1.0e6 / 120.0); }
         self->board_to_plant = 1.0 / (1.0 + self->clock[0].ppm * 1.0e-6);
-        self->next_ft_us += (uint64_t)(uniform(&r) * (1.0e6 / (double)cfg->ft_rate_hz));
+        // the F/T sampling stays on the plant clock: its identified latency (ft_latency_us) includes the
+        // host's phase; the virtual Net F/T boxes add their own crystals and phases (sim_netft.h)
     }
     return st;
 }

@@ -41,8 +41,9 @@ typedef struct sg_plant_gripper_config {
     uint64_t seed;         ///< noise seed (and, with independent_clocks, the boards' crystals)
     uint8_t independent_clocks; ///< 1: the gripper board and each velocity-sensor board run on their own
                                 ///< crystal (a rate offset uniform in ±100 ppm drawn from seed) and the
-                                ///< velocity boards' 120 Hz windows and the F/T sampling start at a random
-                                ///< phase; 0: every board on the plant clock, in phase
+                                ///< velocity boards' 120 Hz windows start at a random phase each (the F/T
+                                ///< sampling stays on the plant clock); 0: every board on the plant clock,
+                                ///< in phase
 } sg_plant_gripper_config_t;
 
 /// A table under the object (the exploration moves push the object against it): a plane at distance

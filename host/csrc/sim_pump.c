@@ -9,6 +9,7 @@
 #include <fcntl.h>
 #include <netinet/in.h>
 #include <pthread.h>
+#include <sched.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/socket.h>
@@ -18,7 +19,7 @@
 #include <sys/prctl.h>
 #endif
 
-enum { CHUNK = 4096, BACKLOG = 8192, MAX_CATCH_UP_US = 50000, CHANNELS = 4, BOXES = 2 };
+enum { CHUNK = 4096, BACKLOG = 8192, MAX_CATCH_UP_US = 50000, CHANNELS = 4, BOXES = 2, SLICE_US = 1000 };
 
 /// One direction of a USB link: bytes wait for their frame.
 typedef struct link_dir {
@@ -230,7 +231,15 @@ static void *pump_main(void *arg)
                     (void)c->write(c->ctx, buf, n);
                 }
             }
-            if (elapsed > 0) { self->run(self->board, (uint32_t)elapsed); }
+            // the boxes first (their records are due now), then the plant in slices of at most 1 ms with the
+            // boxes served between: catching up after a late wake-up does not hold the records back
+            serve_boxes(self, now);
+            for (uint64_t left = elapsed; left > 0;) {
+                const uint32_t slice = left > SLICE_US ? SLICE_US : (uint32_t)left;
+                self->run(self->board, slice);
+                left -= slice;
+                if (left > 0) { serve_boxes(self, monotonic_us()); }
+            }
             for (int i = 0; i < self->channels; i++) {
                 channel_t *c = &self->ch[i];
                 size_t got;
@@ -516,4 +525,13 @@ int32_t sg_sim_pump_serve_truth(sg_sim_pump_t *self, struct sg_plant_gripper *pl
     self->truth_fd = fd;
     pthread_mutex_unlock(&self->mutex);
     return (int32_t)ntohs(a.sin_port);
+}
+
+int32_t sg_sim_pump_set_priority(sg_sim_pump_t *self, int32_t priority)
+{
+    if (self == NULL) { return -1; }
+    struct sched_param sp;
+    memset(&sp, 0, sizeof sp);
+    sp.sched_priority = priority;
+    return pthread_setschedparam(self->thread, priority > 0 ? SCHED_FIFO : SCHED_OTHER, &sp) == 0 ? 0 : -1;
 }

@@ -122,6 +122,11 @@ uint32_t sg_sim_pump_new_sessions(const sg_sim_pump_t *self);
 /// Returns the port (1..65535), or −1.
 int32_t sg_sim_pump_serve_truth(sg_sim_pump_t *self, struct sg_plant_gripper *plant);
 
+/// Real-time priority of the pump thread: SCHED_FIFO at `priority` (1..99), or SCHED_OTHER for 0. A real
+/// board has a CPU of its own; on a loaded host the simulated ones need the scheduler's preference to keep
+/// their clocks (a CFS thread waited up to 5 ms for a core). Returns 0, or −1 (no privilege: unchanged).
+int32_t sg_sim_pump_set_priority(sg_sim_pump_t *self, int32_t priority);
+
 /// Stops and joins the thread and frees the pump (the fd stays open).
 void sg_sim_pump_stop(sg_sim_pump_t *self);
 

@@ -39,7 +39,10 @@ class GraspPlantConfig:
     ft_latency_us: int = 754     # identified: sensor filter + UDP + host scheduling
     link_latency_us: int = 1659  # identified: USB CDC + firmware loop, each way
     seed: int = 1
-    independent_clocks: int = 1  # every board its own crystal (±100 ppm) and start phase, seeded from seed
+    # 1: every board its own crystal (±100 ppm) and its velocity windows their own phase, seeded from seed
+    # (VirtualPlant always). 0 in lockstep for now: session.py steps the slide/rotate laws by 1/120 s per
+    # new window of EITHER finger, which out of phase is twice per window (twice the distance)
+    independent_clocks: int = 0
 
 
 class GripperPlant:

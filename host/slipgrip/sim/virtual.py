@@ -36,10 +36,15 @@ class VirtualDevice:
     The real-time loop is a C thread (host/csrc/sim_pump.c), so its timing does not depend on Python.
     """
 
+    #: SCHED_FIFO priority asked for the pump thread (a real board has its own CPU; without the privilege
+    #: the thread stays a normal one, see `rt_priority_granted`). Below a host loop's usual 50–80.
+    RT_PRIORITY = 20
+
     def __init__(self, kind: str, storage_dir: str | os.PathLike | None = None, period_us: int = 100,
-                 register: bool = False, board=None) -> None:
+                 register: bool = False, board=None, rt_priority: int | None = None) -> None:
         """kind "gripper" / "velsense" (a bare board), or "plant" with board= a GripperPlant (the gripper
-        board inside the grasp plant)."""
+        board inside the grasp plant). rt_priority: the pump thread's SCHED_FIFO priority (default
+        RT_PRIORITY, 0: a normal thread)."""
         if kind == "plant":
             if board is None:
                 raise ValueError("kind 'plant' needs board=GripperPlant(...)")
@@ -60,6 +65,8 @@ class VirtualDevice:
         self._pump = lib.sg_sim_pump_start(self._entries, self._master, period_us)
         if self._pump == ffi.NULL:
             raise RuntimeError("cannot start the virtual device thread")
+        prio = self.RT_PRIORITY if rt_priority is None else rt_priority
+        self.rt_priority_granted = prio > 0 and lib.sg_sim_pump_set_priority(self._pump, prio) == 0
         self._registry_file: Path | None = None
         if register:
             self._register()
@@ -297,9 +304,10 @@ class VirtualPlant:
         from slipgrip.sim.plant import GripperPlant
 
         base = config or (GRASP_OBJECTS[obj] if obj in GRASP_OBJECTS else None)
-        cfg = dataclasses.replace(base, link_latency_us=0) if base else None
         from slipgrip.sim.plant import GraspPlantConfig
-        self.plant = GripperPlant(cfg or GraspPlantConfig(link_latency_us=0))
+        # the ptys are the links (USB frames in the pump); every board on its own crystal, as real ones
+        cfg = dataclasses.replace(base or GraspPlantConfig(), link_latency_us=0, independent_clocks=1)
+        self.plant = GripperPlant(cfg)
         self.velsense_ports: list[str] = []
         self._extra_fds: list[int] = []
         if obj is not None:
