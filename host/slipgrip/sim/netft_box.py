@@ -15,6 +15,10 @@ also logged (``dropped_sequences`` ...) so tests can compare the client's accoun
 
 Network: binds to an IPv4 loopback address only (127.0.0.1, ephemeral port by default) and ignores
 requests that do not come from loopback.
+
+This Python box serves the client's unit tests (host/tests/test_netft.py). The virtual plant's boxes are the
+C ones (host/csrc/sim_netft.c, slipgrip.sim.virtual.PumpedNetFT), served by the plant's pump thread, so no
+Python thread serves a device.
 """
 from __future__ import annotations
 
