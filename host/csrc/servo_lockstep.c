@@ -34,7 +34,7 @@ static void tick_and_send(sg_servo_t *servo, struct sg_plant_gripper *plant)
 {
     uint8_t buf[BYTES];
     size_t n;
-    const uint64_t now = plant->board.time_us;
+    const uint64_t now = plant->time_us;
     sg_servo_tick(servo, now, now);
     while ((n = sg_servo_take_tx(servo, SG_SERVO_GRIPPER, buf, sizeof buf)) > 0) {
         (void)sg_plant_gripper_host_write(plant, buf, n);
@@ -76,7 +76,7 @@ int64_t sg_servo_lockstep_run(sg_servo_lockstep_t *self, sg_servo_t *servo, stru
         const uint64_t windows = servo->windows[0] + servo->windows[1];
         if (sg_plant_gripper_run(plant, period) != 0) { return -1; }
         advanced += period;
-        const uint64_t now = plant->board.time_us;
+        const uint64_t now = plant->time_us;
         size_t n;
         while ((n = sg_plant_gripper_host_read(plant, buf, sizeof buf)) > 0) {
             sg_servo_feed_serial(servo, SG_SERVO_GRIPPER, buf, n, now);

@@ -39,6 +39,10 @@ class GraspPlantConfig:
     ft_latency_us: int = 754     # identified: sensor filter + UDP + host scheduling
     link_latency_us: int = 1659  # identified: USB CDC + firmware loop, each way
     seed: int = 1
+    # 1: every board its own crystal (±100 ppm) and its velocity windows their own phase, seeded from seed
+    # (VirtualPlant always). 0 in lockstep for now: session.py steps the slide/rotate laws by 1/120 s per
+    # new window of EITHER finger, which out of phase is twice per window (twice the distance)
+    independent_clocks: int = 0
 
 
 class GripperPlant:
@@ -175,7 +179,7 @@ class GripperPlant:
 
     @property
     def time_us(self) -> int:
-        return int(self._c.board.time_us)
+        return int(self._c.time_us)
 
     def run(self, duration_us: int) -> None:
         if lib.sg_plant_gripper_run(self._c, int(duration_us)) != 0:
