@@ -197,15 +197,23 @@ int32_t sg_plant_gripper_init(sg_plant_gripper_t *self, const sg_plant_gripper_c
     self->time_us = self->board.time_us;
     self->board_to_plant = 1.0;
     self->next_ft_us = self->time_us;
-    if (cfg->independent_clocks) {
-        uint64_t r = (cfg->seed ? cfg->seed : 1u) * 0xD1B54A32D192ED03ull ^ 0xC10C5EEDull;
+    sg_plant_gripper_set_clocks(self);
+    return st;
+}
+
+void sg_plant_gripper_set_clocks(sg_plant_gripper_t *self)
+{
+    for (int i = 0; i < 3; i++) { self->clock[i].ppm = 0.0; }
+    for (int i = 0; i < 2; i++) { self->velsense_phase_us[i] = 0.0; }
+    self->board_to_plant = 1.0;
+    if (self->cfg.independent_clocks) {
+        uint64_t r = (self->cfg.seed ? self->cfg.seed : 1u) * 0xD1B54A32D192ED03ull ^ 0xC10C5EEDull;
         for (int i = 0; i < 3; i++) { self->clock[i].ppm = 200.0 * uniform(&r) - 100.0; }
         for (int i = 0; i < 2; i++) { self->velsense_phase_us[i] = uniform(&r) * (1.0e6 / 120.0); }
         self->board_to_plant = 1.0 / (1.0 + self->clock[0].ppm * 1.0e-6);
         // the F/T sampling stays on the plant clock: its identified latency (ft_latency_us) includes the
         // host's phase; the virtual Net F/T boxes add their own crystals and phases (sim_netft.h)
     }
-    return st;
 }
 
 void sg_plant_gripper_clone(sg_plant_gripper_t *dst, const sg_plant_gripper_t *src)

@@ -152,6 +152,11 @@ int32_t sg_plant_gripper_add_velsense(sg_plant_gripper_t *self);
 size_t sg_plant_gripper_velsense_write(sg_plant_gripper_t *self, uint32_t finger, const uint8_t *data, size_t len);
 size_t sg_plant_gripper_velsense_read(sg_plant_gripper_t *self, uint32_t finger, uint8_t *data, size_t cap);
 
+/// (Re)seeds the boards' crystals and the velocity boards' start phases from cfg.seed when
+/// cfg.independent_clocks, else puts every board on the plant's clock (a copy with another config calls it;
+/// the phases take effect when the velocity boards are added).
+void sg_plant_gripper_set_clocks(sg_plant_gripper_t *self);
+
 /// Copies a whole plant (firmware state included) into dst and re-points its internal references, so an
 /// aligned, idle plant can be the start of many trials without booting again.
 void sg_plant_gripper_clone(sg_plant_gripper_t *dst, const sg_plant_gripper_t *src);

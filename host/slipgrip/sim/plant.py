@@ -39,9 +39,11 @@ class GraspPlantConfig:
     ft_latency_us: int = 754     # identified: sensor filter + UDP + host scheduling
     link_latency_us: int = 1659  # identified: USB CDC + firmware loop, each way
     seed: int = 1
-    # 1: every board its own crystal (±100 ppm) and its velocity windows their own phase, seeded from seed
-    # (VirtualPlant always). 0 in lockstep for now: session.py steps the slide/rotate laws by 1/120 s per
-    # new window of EITHER finger, which out of phase is twice per window (twice the distance)
+    # 1: every board its own crystal (±100 ppm) and its velocity windows their own phase, seeded from seed,
+    # as on a rig (VirtualPlant always; the session steps the slip laws once per pair of windows with the
+    # boards' own dt, tested out of phase in test_boards_out_of_phase.py). 0 (lockstep experiments): all
+    # boards on the plant's clock, in phase, so the tables stay comparable run to run; with 1 a trial's
+    # outcome moves with the seeded phase (plastic, seed 1: 2 mm of slip after the slide's hand-over)
     independent_clocks: int = 0
 
 
@@ -167,6 +169,7 @@ class GripperPlant:
             setattr(other._c.cfg, f.name, getattr(config, f.name))
         other._c.rng = config.seed or 0x9E3779B97F4A7C15
         other._c.contact0 = -0.5 * config.object_width
+        lib.sg_plant_gripper_set_clocks(other._c)
         field_name = ffi.new("const char **")
         if lib.sg_plant_gripper_check_config(ffi.addressof(other._c, "cfg"), field_name) != 0:
             raise ValueError(f"GraspPlantConfig.{ffi.string(field_name[0]).decode()} is not allowed")
