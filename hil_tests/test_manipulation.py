@@ -8,9 +8,8 @@ import numpy as np
 import pytest
 
 from conftest import need
-from slipgrip.control.force_loop import ForceLoop, grasp_force
 from slipgrip.demo import run_sequence
-from slipgrip.devices import NetFTClient, open_device
+from slipgrip.devices import open_device
 from slipgrip.metrics import sine_fit
 from slipgrip.session import Gripper, SessionConfig
 from slipgrip.experiments.paper_data import ESTIMATION
@@ -47,44 +46,33 @@ def test_homing_finds_the_opening_range(hardware, measure):
 
 
 def test_sine_tracking(hardware, measure):
-    """A 4 Hz, ±5 N sinusoid around 15 N in real time at 500 Hz: gain and phase from a least-squares fit."""
+    """A 4 Hz, ±5 N sinusoid around 15 N in real time at 500 Hz (the host servo's C loop; the reference set
+    from Python every ~2 ms and logged per tick as the servo used it): gain and phase from a least-squares
+    fit of f_n against that reference."""
     need(hardware, "ft", 2)
-    clients = [NetFTClient(u) for u in hardware["ft"]]
-    for c in clients:
-        c.start()
-    g = open_device(hardware["gripper"], "gripper")
-    try:
-        g.wait_state("idle", timeout=6.0)
-        g.arm()
-        loop, freq = ForceLoop(), 4.0
-        t, f_d_log, f_log, t_start = [], [], [], None
-        t_next = time.monotonic()
-        for k in range(2000):
-            f_n = float(grasp_force(np.array([c.latest(max_age=0.1).wrench for c in clients])))
-            now = time.monotonic()
-            if t_start is None and k >= 750:
-                t_start = now
-            f_d = 15.0 if t_start is None else 15.0 + 5.0 * math.sin(2 * math.pi * freq * (now - t_start))
-            if t_start is not None and now - t_start > 0.25:  # past the transient
-                t.append(now - t_start)
-                f_d_log.append(f_d)
-                f_log.append(f_n)
-            g.command(loop.step(f_d, f_n))
-            t_next += 0.002
-            time.sleep(max(0.0, t_next - time.monotonic()))
-        whole = int(len(t) and (t[-1] - t[0]) * freq) / freq
-        keep = np.array(t) <= t[0] + whole
-        ref = sine_fit(np.array(t)[keep], np.array(f_d_log)[keep], freq)
-        out = sine_fit(np.array(t)[keep], np.array(f_log)[keep], freq)
-        gain_db = 20 * math.log10(out.amplitude / ref.amplitude)
-        lag = math.degrees((ref.phase - out.phase + math.pi) % (2 * math.pi) - math.pi)
-        measure(frequency_hz=freq, gain_db=round(gain_db, 2), phase_lag_deg=round(lag, 1), rms_N=round(out.rms, 3))
-        assert abs(gain_db) < 3.0 and 0 <= lag < 60  # the lockstep Bode plot: ≈ +1 dB, −3° at 4 Hz
-    finally:
-        g.disarm()
-        g.close()
-        for c in clients:
-            c.close()
+    freq = 4.0
+    with Gripper.open(hardware["gripper"], hardware["ft"], config=SessionConfig(on_exit="release")) as g:
+        g.rt.gripper.wait_state("idle", timeout=6.0)
+        g.command_force(15.0)
+        g.run(1.5)
+        t_start = g.rt.now()
+        first = len(g.state.log)
+        while (now := g.rt.now()) - t_start < 2.25:
+            g.command_force(15.0 + 5.0 * math.sin(2 * math.pi * freq * (now - t_start)))
+            g.run(0.002)
+        rows = [r for r in g.state.log[first:] if r[0] - t_start > 0.25]  # past the transient
+    t = np.array([r[0] for r in rows]) - t_start
+    f_d_log, f_log = np.array([r[2] for r in rows]), np.array([r[3] for r in rows])
+    whole = int((t[-1] - t[0]) * freq) / freq
+    keep = t <= t[0] + whole
+    ref = sine_fit(t[keep], f_d_log[keep], freq)
+    out = sine_fit(t[keep], f_log[keep], freq)
+    gain_db = 20 * math.log10(out.amplitude / ref.amplitude)
+    lag = math.degrees((ref.phase - out.phase + math.pi) % (2 * math.pi) - math.pi)
+    measure(frequency_hz=freq, gain_db=round(gain_db, 2), phase_lag_deg=round(lag, 1), rms_N=round(out.rms, 3),
+            ref_amplitude_N=round(ref.amplitude, 3))
+    assert ref.amplitude == pytest.approx(5.0, rel=0.05)  # the reference reached the servo as sent
+    assert abs(gain_db) < 3.0 and 0 <= lag < 60  # the lockstep Bode plot: ≈ +1 dB, −3° at 4 Hz
 
 
 def test_velocity_sensor_against_a_rig_stroke(hardware, measure):
@@ -161,22 +149,12 @@ def _demo_run(hardware) -> tuple[dict, list[str]]:
 
 
 def test_slide_and_rotation(hardware, measure):
-    """The paper's demonstration in real time: lift, slide 30 mm, hinge, reorient, rotate 30°, hold. On the
-    virtual devices the simulated boxes, chips and arm are Python and C threads sharing two cores with the
-    host, and a run can lose real time (a Net F/T box late by tens of ms, a stage short of its target);
-    there a failed run is repeated once, on the object placed afresh, and the first failure is recorded.
-    On hardware one run decides."""
+    """The paper's demonstration in real time: lift, slide 30 mm, hinge, reorient, rotate 30°, hold. One run
+    decides, on the virtual devices as on hardware (their boards and boxes run in C on their own clocks)."""
     result, fallbacks = _demo_run(hardware)
-    first_failure = None
-    if not result["success"] and hardware["virtual"] is not None:
-        first_failure = [s for s in result["stages"] if not s["ok"]] + fallbacks
-        print(f"first run failed on the virtual devices: {first_failure}")
-        result, fallbacks = _demo_run(hardware)
-    repeated = first_failure is not None
     stages = {s["name"]: s for s in result["stages"]}
     measure(stages=" ".join(f"{s['name']}:{'ok' if s['ok'] else 'FAIL'}" for s in result["stages"]),
             slide_measured_mm=round(stages.get("slide", {}).get("measured_distance", float("nan")) * 1e3, 1),
             slide_true_mm=round((stages.get("slide", {}).get("true_distance") or float("nan")) * 1e3, 1),
-            rotate_measured_deg=round(math.degrees(stages.get("rotate", {}).get("measured_angle", float("nan"))), 1),
-            repeated_after=str(first_failure) if repeated else None)
+            rotate_measured_deg=round(math.degrees(stages.get("rotate", {}).get("measured_angle", float("nan"))), 1))
     assert result["success"], ([s for s in result["stages"] if not s["ok"]], fallbacks)

@@ -257,11 +257,12 @@ def _manipulate(args: argparse.Namespace) -> int:
     # in simulation, rotate grasps the object 30 mm beside its centre of gravity: gravity needs a lever
     beside = {"cog": (0.0, 0.03), "centre": (0.0, 0.03)} if args.command == "rotate" else None
     g = session or Gripper.simulated(args.object, log_path=args.log, overrides=beside)
-    plant = getattr(g.rt, "plant", None)
+    plant = g.true_pose()  # None on hardware
     result: dict = {"command": args.command}
 
     def truth(i: int) -> float | None:
-        return None if plant is None else float(plant.object_pose[i])
+        pose = g.true_pose()
+        return None if pose is None else float(pose[i])
 
     try:
         with g:

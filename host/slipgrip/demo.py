@@ -41,10 +41,9 @@ class DemoPlan:
 
 def _truth(g: Gripper):
     """(x, θ of the object in the grasp, wrist angle φ) when a simulated plant is behind the session."""
-    plant = getattr(g.rt, "plant", None)
-    if plant is None:
+    pose = g.true_pose()
+    if pose is None:
         return None
-    pose = plant.object_pose
     return float(pose[0]), float(pose[2]), float(g.rt.robot.state().angle)
 
 

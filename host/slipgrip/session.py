@@ -127,6 +127,9 @@ class Gripper:
         self._last_window_arrival = [-1.0, -1.0]
         self._window_rows: list | None = None  # estimate_contact collects (t, ft, v) per window pair here
         self.pairs = 0                          # controller steps (pairs of windows)
+        self.tick_flags: list[int] = []          # the supervisor's flags of every tick, beside state.log
+        #: ground truth of a served simulated plant in another process (slipgrip.sim.virtual.PlantTruth)
+        self.truth = None
         for note in getattr(runtime, "notes", []):
             self._event("info", note)
 
@@ -186,8 +189,12 @@ class Gripper:
             for dev in reversed(opened):
                 dev.close()
             raise
-        return cls(rt, config, log_path,
-                   {"runtime": "realtime", "gripper": gripper, "ft": ",".join(ft), "velsense": ",".join(velsense)})
+        g = cls(rt, config, log_path,
+                {"runtime": "realtime", "gripper": gripper, "ft": ",".join(ft), "velsense": ",".join(velsense)})
+        from slipgrip.sim.virtual import plant_truth
+
+        g.truth = plant_truth(gripper)  # None on hardware: only a served simulated plant registers one
+        return g
 
     def __enter__(self) -> "Gripper":
         return self
@@ -260,6 +267,7 @@ class Gripper:
         rows = list(zip(t.tolist(), [self.mode] * len(t), ticks["f_d"].astype(float).tolist() if self._armed else
                         [self.f_d] * len(t), f_n.tolist(), voltage.tolist(), *f_bar.T.tolist(), *v_bar.T.tolist()))
         self.state.log.extend(rows)
+        self.tick_flags.extend(ticks["flags"].tolist())
         last = ticks[-1]
         telemetry = self.rt.gripper_link.latest("gripper_telemetry")
         self.readings = Readings(ft[-1].copy(), float(t[-1]), f_n[-1], int(last["flags"]), ticks[-1:]["ft_age"][0],
@@ -371,6 +379,14 @@ class Gripper:
                 raise TimeoutError(f"{what} did not finish within {timeout:.1f} s")
             self._step(self.POLL)
 
+    def true_pose(self) -> np.ndarray | None:
+        """The object's true (x, y, θ) in the grasp (m, m, rad) when a simulated plant is behind the session
+        (lockstep, an in-process virtual plant, or a served one), else None."""
+        plant = getattr(self.rt, "plant", None)
+        if plant is not None:
+            return np.array(plant.object_pose, dtype=float)
+        return None if self.truth is None else np.array(self.truth.pose(), dtype=float)
+
     @property
     def force(self) -> float:
         """Measured grasp force, N."""
@@ -408,6 +424,19 @@ class Gripper:
         self._run_until(lambda: self.force > 0.9 * force, timeout, f"grasp at {force} N")
         self.run(0.2)
         self._grasping = True
+
+    def command_force(self, force: float) -> None:
+        """Arms the gripper if needed and controls the grasp force to `force` N (negative opens), with no slip
+        controller (the step-response experiment, fixed-force comparisons)."""
+        if not abs(force) <= self.config.max_force:
+            raise ValueError(f"force must be within ±{self.config.max_force} N, got {force}")
+        if not self._armed:
+            self._run_until(lambda: self._telemetry() is not None and self._telemetry().state in (2, 3, 4), 5.0,
+                            "gripper boot")
+            self.rt.send("gripper_arm")
+            self._armed = True
+        self._controller, self.mode = None, "force"
+        self._set_force(force)
 
     def home(self, timeout: float = 20.0) -> None:
         """Finds both end stops at low voltage and zeroes the opening (the gripper must be idle)."""

@@ -138,18 +138,12 @@ def _served_demo(tmp_path, attempt: int):
 def test_demo_on_device_urls_against_the_served_plant(tmp_path, capsys):
     """`slipgrip demo` with every hardware option, against `slipgrip sim serve plant` in another process:
     the gripper and both velocity sensors over ptys, both Net F/T boxes over UDP and a simulated UR arm over
-    RTDE — the path a user's hardware takes, in real time. The simulated devices are Python threads on a
-    shared machine: a box that stalls > 50 ms is a real F/T fault to the supervisor, which ends the stage
-    with "F/T data stale". Only then the run is repeated once, on fresh devices."""
+    RTDE — the path a user's hardware takes, in real time, the served plant's truth beside the sensors. One
+    run decides."""
     rc, result, sp = _served_demo(tmp_path, 1)
-    out = capsys.readouterr().out
-    if not result["success"] and "F/T data stale" in out:
-        print(f"first run ended by a stalled simulated F/T box: {[s['name'] for s in result['stages']]}")
-        rc, result, sp = _served_demo(tmp_path, 2)
     assert rc == 0 and result["success"], [s for s in result["stages"] if not s["ok"]]
     by = {s["name"]: s for s in result["stages"]}
-    assert by["slide"]["true_distance"] is None  # no ground truth on devices: the sensors' word only
-    assert by["slide"]["measured_distance"] == pytest.approx(0.030, abs=0.008)
-    meta = recording.metadata(tmp_path / "demo2.mcap" if (tmp_path / "demo2.mcap").exists() else
-                              tmp_path / "demo1.mcap")
+    assert by["slide"]["true_distance"] == pytest.approx(0.030, abs=0.008)  # the served plant's truth
+    assert by["slide"]["measured_distance"] == pytest.approx(by["slide"]["true_distance"], abs=0.003)
+    meta = recording.metadata(tmp_path / "demo1.mcap")
     assert meta["runtime"] == "realtime" and meta["gripper"] == sp.gripper

@@ -37,7 +37,8 @@ def _tick_dtype() -> np.dtype:
     fields = [("t_us", "<u8"), ("deadline_us", "<u8"), ("flags", "<u4"), ("mode", "u1"), ("gripper_state", "u1"),
               ("command_seq", "<u2"), ("f_d", "<f4"), ("f_n", "<f4"), ("voltage", "<f4"), ("ft", "<f4", (2, 6)),
               ("ft_age", "<f4", (2,)), ("v", "<f4", (2, 3))]
-    return np.dtype({"names": [f[0] for f in fields], "formats": [f[1] if len(f) == 2 else (f[1], f[2]) for f in fields],
+    formats = [f[1] if len(f) == 2 else (f[1], f[2]) for f in fields]
+    return np.dtype({"names": [f[0] for f in fields], "formats": formats,
                      "offsets": [off(f[0]) for f in fields], "itemsize": ffi.sizeof("sg_servo_tick_t")})
 
 

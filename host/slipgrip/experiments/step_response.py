@@ -205,31 +205,30 @@ def plot(result: dict, out_dir) -> list:
     return [path]
 
 
-def _step_on_devices(g, clients, loop: ForceLoop, trace: list, t0: float, period: float, collector) -> None:
-    """One trial in real time: open 0.3 s, close at 5 N until in contact for 0.4 s, then 25 N for 0.4 s;
-    `trace` gets (t − t0, f_d, f_n, V) per period. Stale F/T data raises (NetFTStaleError)."""
-    import time
+def _step_on_devices(g, trace: list, t0: float) -> str:
+    """One trial in real time on a session `g` (the servo's C loop does the control): open 0.3 s, close at
+    5 N until in contact for 0.4 s, then 25 N for 0.4 s; `trace` gets (t − t0, f_d, f_n, V) per tick.
+    Returns why the trial failed ("" when it did not)."""
+    from slipgrip.session import OPEN_LOOP, _ft_reason
 
-    t_next, t_step, contact_since = t0, None, None
-    while True:
-        now = time.monotonic()
-        f_n = float(grasp_force(np.array([c.latest(max_age=0.05).wrench for c in clients])))
-        if now - t0 < 0.3:
-            voltage = 2.0  # open first: every trial closes on the object afresh
-        else:
-            if t_step is None:
-                contact_since = (contact_since or now) if f_n > 4.0 else None
-                if contact_since is not None and now - contact_since >= 0.4:
-                    t_step = now
-            f_d = 25.0 if t_step is not None else 5.0
-            voltage = loop.step(f_d, f_n)
-            trace.append((now - t0, f_d, f_n, voltage))
-        if t_step is not None and now - t_step >= 0.4 or now - t0 > 4.0:
-            return
-        g.command(voltage)
-        collector.tick()
-        t_next += period
-        time.sleep(max(0.0, t_next - time.monotonic()))
+    first = len(g.state.log)
+    g.command_force(-2.0 * 3.9166)  # 2 V open first: every trial closes on the object afresh
+    g.run(0.3)
+    g.command_force(5.0)
+    t_step = contact_since = None
+    while t_step is None and g.rt.now() - t0 < 4.0:
+        g.run(0.01)
+        now = g.rt.now()
+        contact_since = (contact_since or now) if g.force > 4.0 else None
+        if contact_since is not None and now - contact_since >= 0.4:
+            t_step = now
+    if t_step is not None:
+        g.command_force(25.0)
+        g.run(0.4)
+    rows = g.state.log[first:]
+    trace += [(t - t0, f_d, f_n, v) for t, _, f_d, f_n, v, *_ in rows if t - t0 >= 0.3]
+    bad = [flags for flags in g.tick_flags[first:] if flags & OPEN_LOOP]
+    return f"F/T data stale or faulted during the trial ({_ft_reason(bad[0])})" if bad else ""
 
 
 def run_devices(gripper_url: str, ft_urls: list[str], trials: int = 10, progress=None, log_dir=None,
@@ -237,34 +236,23 @@ def run_devices(gripper_url: str, ft_urls: list[str], trials: int = 10, progress
     """The same step on hardware (or virtual devices) in real time: per trial the fingers open, close on
     the object at 5 N, hold it in contact for 0.4 s, step to 25 N and record 0.4 s; metrics as in run().
     `name` is the paper's object between the fingers, for the comparison."""
-    import time
-
-    from slipgrip.control.runtime import QuietCollector
-    from slipgrip.devices import DeviceError, NetFTClient, open_device
-    from slipgrip.devices.netft import NetFTError
+    from slipgrip.devices import DeviceError
     from slipgrip.recording import Recorder
+    from slipgrip.session import Gripper, SessionConfig
 
     if name not in ITEMS or trials < 1:
         raise ValueError(f"need one of the paper's objects ({', '.join(ITEMS)}) and trials ≥ 1, got {name!r}, "
                          f"{trials}")
-    clients = [NetFTClient(u) for u in ft_urls]
-    for c in clients:
-        c.start()
-    g = open_device(gripper_url, "gripper")
     out: dict = {"summary": {}, "trials": [], "traces": {}, "devices": {"gripper": gripper_url, "ft": ft_urls}}
     results = []
-    collector = QuietCollector()
-    try:
-        g.wait_state("idle", timeout=6.0)
+    with Gripper.open(gripper_url, ft_urls, config=SessionConfig(period=period, on_exit="release")) as g:
+        g.rt.gripper.wait_state("idle", timeout=6.0)
         for i in range(trials):
-            if g.telemetry(timeout=0.5).state != 3:  # not armed: first trial, or a failed one tripped the watchdog
-                g.arm()
-            loop, trace = ForceLoop(), []
-            t0 = time.monotonic()
-            reason = ""
+            trace: list = []
+            t0 = g.rt.now()
             try:
-                _step_on_devices(g, clients, loop, trace, t0, period, collector)
-            except (NetFTError, DeviceError) as e:  # a failed trial is kept with its reason
+                reason = _step_on_devices(g, trace, t0)
+            except DeviceError as e:  # a failed trial is kept with its reason
                 reason = f"{type(e).__name__}: {e}"
             t_step = next((t0 + t for t, f_d, *_ in trace if f_d == 25.0), None)
             if t_step is None and not reason:
@@ -291,14 +279,5 @@ def run_devices(gripper_url: str, ft_urls: list[str], trials: int = 10, progress
                         rec.write("/grasp", t, f_d=f_d, f_n=f_n, voltage=v)
             if progress:
                 progress(name, i + 1, trials)
-    finally:
-        collector.close()
-        try:
-            g.disarm()
-        except DeviceError:
-            pass
-        g.close()
-        for c in clients:
-            c.close()
     out["summary"][name] = _summary(name, results)
     return out
