@@ -396,8 +396,17 @@ class Gripper:
         return self.rt.gripper_link.latest("gripper_telemetry")
 
     # -- commands ----------------------------------------------------------------------------------
-    def bias_ft(self, seconds: float = 0.2) -> None:
-        """Tares both F/T sensors (average over `seconds`, nothing in the grasp)."""
+    def bias_ft(self, seconds: float = 0.2, open_first: bool | None = None) -> None:
+        """Tares both F/T sensors (average over `seconds`, nothing in the grasp). With `open_first` (default:
+        on devices) the fingers open for 0.3 s and the gripper disarms first: a session that starts where the
+        last one left an object squeezed (its exit hold, or a served plant's re-placed object) would otherwise
+        tare the squeeze away. In lockstep the plant is fresh and the fingers are open already."""
+        if open_first if open_first is not None else self.rt.realtime:
+            self.command_force(-self.config.open_voltage * 3.9166)
+            self.run(0.3)
+            self._disarm()
+            self.mode = "idle"
+            self.run(0.05)  # the pads leave the object, the sensors settle
         self.run(0.02)  # what came before the call does not count
         first = len(self.state.log)
         tare = self.servo.tare

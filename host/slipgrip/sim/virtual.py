@@ -358,8 +358,18 @@ class VirtualPlant:
             self._wrist_thread.start()
 
     def reset_scene(self) -> None:
-        """The documented explicit reset of a served scene: the object re-placed at rest between the fingers
-        on the table under the wrist (place_object), as a new host session gets it."""
+        """The documented explicit reset of a served scene, as a new host session gets it: a gripper that a
+        previous session left holding (its watchdog's hold) lets go — the operator's DISARM, on the board's
+        own link — and the object is re-placed at rest between the fingers on the table under the wrist
+        (place_object)."""
+        from slipgrip.protocol import encode
+
+        frame = encode("gripper_disarm", 0)
+
+        def let_go(plant) -> None:
+            if int(plant.c.board.app.state) == lib.SG_GRIPPER_WATCHDOG:
+                lib.sg_plant_gripper_host_write(plant.c, frame, len(frame))
+        self.gripper.run_locked(let_go)
         self.place_object()
         self.scene_resets += 1
 
