@@ -6,7 +6,7 @@ import pytest
 from conftest import need_virtual
 from slipgrip._core import lib
 from slipgrip.control.slip_avoidance import ContactEstimate
-from slipgrip.session import Gripper
+from slipgrip.session import OPEN_LOOP, Gripper
 
 CASE = ContactEstimate(0.50, 0.0057)
 
@@ -97,6 +97,7 @@ def test_ft_loss_and_reordering(held, measure):
 def test_ft_stream_stops_then_open_loop_hold(held, measure):
     g, vp = held
     t0 = g.rt.now()
+    i0 = len(g.state.log)
     for box in vp.ft:
         box.drop_rate = 1.0
     try:
@@ -107,7 +108,13 @@ def test_ft_stream_stops_then_open_loop_hold(held, measure):
     g.hold(0.5)
     texts = [e.text for e in g.state.events if e.time >= t0]
     v = _voltages(g, t0 + 0.1)
-    measure(events=texts[:3])
+    # the supervisor's limit: open loop on the first tick at which the newest record is older than
+    # ft_max_age; that tick comes at most one period later, plus however late the tick itself ran
+    first = next(i for i in range(i0, len(g.tick_flags)) if g.tick_flags[i] & OPEN_LOOP)
+    age, late = g.tick_ft_age[first], g.tick_late[first]
+    measure(events=texts[:3], stale_detected_at_ms=round(age * 1e3, 2), tick_late_ms=round(late * 1e3, 3))
+    assert g.config.ft_max_age < age <= g.config.ft_max_age + g.config.period + late + 1e-6
+    assert not any(f & OPEN_LOOP for f in g.tick_flags[i0:first])
     assert any("F/T data stale: open-loop" in t for t in texts) and any("fresh again" in t for t in texts)
     stale = v[: int(0.3 / g.config.period)]
     assert np.ptp(stale) < 0.05 and np.all(stale < 0)  # a steady closing voltage, not a PI winding up

@@ -34,6 +34,7 @@ void sg_supervisor_default_config(sg_supervisor_config_t *cfg)
 {
     cfg->ft_max_age_us = 50000u;
     cfg->max_force = 45.0f;
+    cfg->velocity_max_age_us = 100000u;
 }
 
 void sg_supervisor_step(const sg_supervisor_config_t *cfg, const sg_supervisor_input_t *in,
@@ -53,6 +54,10 @@ void sg_supervisor_step(const sg_supervisor_config_t *cfg, const sg_supervisor_i
         const uint32_t fault_bits = st & ~(STATUS_SUMMARY | STATUS_SATURATION | STATUS_MONITOR);
         const int summary_alone = (st & STATUS_SUMMARY) && !(st & (STATUS_SATURATION | STATUS_MONITOR));
         if (fault_bits != 0 || summary_alone) { flags |= (uint32_t)SG_SUP_FT1_STATUS << sh; }
+    }
+    for (uint32_t k = 0; k < SG_SERVO_BOXES; k++) {
+        const uint64_t age = in->now_us > in->window_arrival_us[k] ? in->now_us - in->window_arrival_us[k] : 0u;
+        if (!in->window_seen[k] || age > cfg->velocity_max_age_us) { flags |= (uint32_t)SG_SUP_VEL1_STALE << k; }
     }
     float f_d = in->f_d;
     if (!isfinite(f_d)) {
@@ -122,6 +127,7 @@ sg_status_t sg_servo_init(sg_servo_t *self, const sg_servo_config_t *cfg)
 {
     if (self == NULL || cfg == NULL) { return SG_ERR_NULL; }
     if (cfg->period_us < 500u || cfg->period_us > 10000u || cfg->supervisor.ft_max_age_us == 0u ||
+        cfg->supervisor.velocity_max_age_us == 0u ||
         cfg->priority < 0 || cfg->priority > 99 || cfg->spin_us > cfg->period_us / 2u) {
         return SG_ERR_RANGE;
     }
@@ -371,6 +377,8 @@ static void tick_locked(sg_servo_t *self, uint64_t now_us, uint64_t deadline_us)
         in.ft_arrival_us[k] = self->box[k].arrival_us;
         in.ft_seen[k] = self->box[k].seen && self->box[k].stats.records > 0;
         in.ft_status[k] = self->box[k].status;
+        in.window_arrival_us[k] = self->last_window[k].arrival_us;
+        in.window_seen[k] = self->windows[k] > 0;
     }
     in.link_up = self->link_up[SG_SERVO_GRIPPER] && self->link_open[SG_SERVO_GRIPPER];
     in.mode = self->mode;

@@ -62,13 +62,16 @@ enum sg_supervisor_flag {
     SG_SUP_FD_CLAMPED = 512,    ///< the requested f_d was beyond ±max_force and was clamped
     SG_SUP_FD_NONFINITE = 1024, ///< the requested f_d was NaN or infinite; the last finite one is used
     SG_SUP_OPEN_LOOP = 2048,    ///< no trustworthy force measurement: feed-forward voltage V = −f_d/k_f
-    SG_SUP_NO_COMMAND = 4096    ///< nothing is sent this period (idle, or the link is down)
+    SG_SUP_NO_COMMAND = 4096,   ///< nothing is sent this period (idle, or the link is down)
+    SG_SUP_VEL1_STALE = 8192,   ///< finger 1's velocity board sent no window for velocity_max_age_us (or never)
+    SG_SUP_VEL2_STALE = 16384   ///< (for the slip controllers above the servo; the force loop does not use it)
 };
 
 /// Supervisor limits.
 typedef struct sg_supervisor_config {
     uint32_t ft_max_age_us;  ///< a record older than this is stale, µs, > 0 (50000: the paper's 500 Hz loop)
     float max_force;         ///< |f_d| limit, N, > 0 (45: the gripper's measured maximum)
+    uint32_t velocity_max_age_us; ///< a velocity window older than this is stale, µs, > 0 (100000: 12 windows)
 } sg_supervisor_config_t;
 
 /// One supervisor step's time-stamped inputs.
@@ -77,6 +80,8 @@ typedef struct sg_supervisor_input {
     uint64_t ft_arrival_us[SG_SERVO_BOXES]; ///< arrival of each box's newest record, µs
     uint8_t ft_seen[SG_SERVO_BOXES];        ///< 1 once the box sent a record
     uint32_t ft_status[SG_SERVO_BOXES];     ///< status word of each box's newest record
+    uint64_t window_arrival_us[SG_SERVO_BOXES]; ///< arrival of each finger's newest velocity window, µs
+    uint8_t window_seen[SG_SERVO_BOXES];    ///< 1 once the finger's board sent a window
     uint8_t link_up;                        ///< 1 while the gripper link works
     uint8_t mode;                           ///< sg_servo_mode
     float f_d;                              ///< requested grasp force, N (any value, NaN included)
@@ -89,7 +94,7 @@ typedef struct sg_supervisor_output {
     float f_d;       ///< grasp force to control to, N: finite, |f_d| ≤ max_force
 } sg_supervisor_output_t;
 
-/// Paper defaults: 50 ms, 45 N.
+/// Defaults: 50 ms (the paper's 500 Hz loop), 45 N, 100 ms.
 void sg_supervisor_default_config(sg_supervisor_config_t *cfg);
 
 /// Pure decision on time-stamped inputs, no state: stale or never-seen boxes and records whose status

@@ -398,8 +398,9 @@ def build_parser() -> argparse.ArgumentParser:
         hw.add_argument("--robot", metavar="URL", help="the arm: ur://HOST[:PORT], or sim://robot")
         hw.add_argument("--rate", type=float, default=500.0, choices=[500.0, 1000.0],
                         help="grasp-force loop rate on hardware, Hz (default 500)")
-        hw.add_argument("--rt-priority", action="store_true",
-                        help="run the loop under SCHED_FIFO and spin to each deadline (a dedicated rig computer)")
+        hw.add_argument("--no-rt-priority", dest="rt_priority", action="store_false",
+                        help="do not ask for SCHED_FIFO and mlockall for the servo thread (asked for by default; "
+                             "the session says when they are not permitted)")
         if outputs:
             cmd.add_argument("--log", metavar="PATH", help="record every signal to this MCAP file")
             cmd.add_argument("--json", metavar="PATH", help="write the measured results as JSON")

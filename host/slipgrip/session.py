@@ -68,7 +68,8 @@ class SessionConfig:
     max_force: float = 45.0          # N: the paper's measured maximum; grasp() refuses more, controllers clamp
     open_voltage: float = 2.0        # V used to release
     on_exit: str = "hold"            # "hold" or "release": what leaving the session does with a grasped object
-    realtime_priority: bool = False  # on devices: SCHED_FIFO and spin to each deadline (a dedicated rig computer)
+    realtime_priority: bool = True   # on devices: SCHED_FIFO (spinning the last 100 µs) and mlockall for the C
+    #                                  servo thread where permitted; an "info" event says when they are not
 
     def __post_init__(self) -> None:
         if self.period not in (0.002, 0.001):
@@ -124,10 +125,13 @@ class Gripper:
         self._link_down_since: float | None = None
         self._rearms = 0
         self._pending: list[list] = [[], []]   # velocity windows per finger not yet given to a controller
-        self._last_window_arrival = [-1.0, -1.0]
         self._window_rows: list | None = None  # estimate_contact collects (t, ft, v) per window pair here
         self.pairs = 0                          # controller steps (pairs of windows)
-        self.tick_flags: list[int] = []          # the supervisor's flags of every tick, beside state.log
+        # beside state.log, per tick: the supervisor's flags, the older box's record age (s, −1: never) and how
+        # late the tick ran after its deadline (s)
+        self.tick_flags: list[int] = []
+        self.tick_ft_age: list[float] = []
+        self.tick_late: list[float] = []
         #: ground truth of a served simulated plant in another process (slipgrip.sim.virtual.PlantTruth)
         self.truth = None
         for note in getattr(runtime, "notes", []):
@@ -149,8 +153,9 @@ class Gripper:
         config = config or SessionConfig()
         plants = plants or AlignedPlants()
         plant = plants.new(dataclasses.replace(grasp_object(obj), seed=seed))
-        servo = ServoConfig(period=config.period, ft_max_age=config.ft_max_age, max_force=config.max_force,
-                            priority=0, lock_memory=False)
+        servo = ServoConfig(period=config.period, ft_max_age=config.ft_max_age,
+                            velocity_max_age=config.velocity_max_age, max_force=config.max_force, priority=0,
+                            lock_memory=False)
         return cls(LockstepRuntime(plant, obj=obj, overrides=overrides, config=servo), config, log_path,
                    {"runtime": "lockstep", "object": obj, "seed": seed})
 
@@ -182,7 +187,8 @@ class Gripper:
             for u in velsense:
                 vs.append(open_device(u, "velsense"))
                 opened.append(vs[-1])
-            servo = ServoConfig(period=config.period, ft_max_age=config.ft_max_age, max_force=config.max_force,
+            servo = ServoConfig(period=config.period, ft_max_age=config.ft_max_age,
+                                velocity_max_age=config.velocity_max_age, max_force=config.max_force,
                                 priority=80 if config.realtime_priority else 0, lock_memory=config.realtime_priority)
             rt = RealtimeRuntime(g, clients, vs, robot, servo)
         except BaseException:
@@ -225,10 +231,20 @@ class Gripper:
             raise
         finally:
             try:
+                self._report_losses()
                 self.rt.close()
             finally:
                 if self.recorder is not None:
                     self.recorder.close()
+
+    def _report_losses(self) -> None:
+        """What the servo's rings could not keep (nothing is lost without being counted), as an event."""
+        s = self.servo.snapshot()
+        lost = {"ticks": s.tick_overflow, "velocity windows": s.window_overflow, "frames": s.frame_overflow,
+                "bytes to the devices": s.tx_overflow}
+        if any(lost.values()):
+            self._event("fallback", "the servo's rings overflowed (the host fell behind): " +
+                        ", ".join(f"{n} {what}" for what, n in lost.items() if n) + " lost")
 
     # -- the loop --------------------------------------------------------------------------------
     def _event(self, kind: str, text: str) -> None:
@@ -268,6 +284,8 @@ class Gripper:
                         [self.f_d] * len(t), f_n.tolist(), voltage.tolist(), *f_bar.T.tolist(), *v_bar.T.tolist()))
         self.state.log.extend(rows)
         self.tick_flags.extend(ticks["flags"].tolist())
+        self.tick_ft_age.extend(ticks["ft_age"].max(axis=1).astype(float).tolist())
+        self.tick_late.extend(((ticks["t_us"] - ticks["deadline_us"]).astype(float) * 1e-6).tolist())
         last = ticks[-1]
         telemetry = self.rt.gripper_link.latest("gripper_telemetry")
         self.readings = Readings(ft[-1].copy(), float(t[-1]), f_n[-1], int(last["flags"]), ticks[-1:]["ft_age"][0],
@@ -324,7 +342,6 @@ class Gripper:
             got = self.servo.windows(k)
             if got:
                 self._pending[k].extend(got)
-                self._last_window_arrival[k] = got[-1].arrival
                 if self.recorder is not None:
                     for w in got:
                         self.recorder.write(f"/velocity{k + 1}", w.arrival, v=w.v, dt=w.dt, board_time=w.board_time,
@@ -332,15 +349,15 @@ class Gripper:
         r = self.readings
         if r is None:
             return
-        now = self.rt.now()
+        now = r.time
         if self._controller is not None and self.mode != "hold":
             stale_ft = bool(r.flags & OPEN_LOOP)
-            ages = [now - a if a >= 0 else float("inf") for a in self._last_window_arrival]
-            stale_v = max(ages) > self.config.velocity_max_age
+            stale_v = [k + 1 for k in (0, 1) if r.flags & FLAGS[f"vel{k + 1}_stale"]]
             invalid = any(not w.valid for p in self._pending for w in p[-1:])
             if stale_ft or stale_v or invalid:
-                why = "F/T data stale" if stale_ft else (
-                    f"velocity data stale (finger {int(np.argmax(ages)) + 1}: {max(ages) * 1e3:.0f} ms)" if stale_v
+                why = f"F/T data stale ({_ft_reason(r.flags)})" if stale_ft else (
+                    f"velocity data stale (finger {', '.join(map(str, stale_v))}: no window for "
+                    f"{self.config.velocity_max_age * 1e3:.0f} ms)" if stale_v
                     else "a velocity sensor has fewer than two valid chips")
                 self._event("fallback", f"{self.mode} → hold at {max(self.f_d, self.config.f_min):.2f} N: {why}")
                 self._start_hold(max(self.f_d, self.config.f_min))

@@ -17,6 +17,8 @@ static sg_supervisor_input_t fresh(uint64_t now)
     in.now_us = now;
     in.ft_arrival_us[0] = in.ft_arrival_us[1] = now - 1000u;
     in.ft_seen[0] = in.ft_seen[1] = 1;
+    in.window_arrival_us[0] = in.window_arrival_us[1] = now - 8000u;
+    in.window_seen[0] = in.window_seen[1] = 1;
     in.link_up = 1;
     in.mode = SG_SERVO_FORCE;
     in.f_d = 5.0f;
@@ -28,7 +30,7 @@ static void test_supervisor(void)
 {
     sg_supervisor_config_t cfg;
     sg_supervisor_default_config(&cfg);
-    SG_CHECK(cfg.ft_max_age_us == 50000u && cfg.max_force == 45.0f);
+    SG_CHECK(cfg.ft_max_age_us == 50000u && cfg.max_force == 45.0f && cfg.velocity_max_age_us == 100000u);
     sg_supervisor_output_t out;
     sg_supervisor_input_t in = fresh(1000000u);
     sg_supervisor_step(&cfg, &in, &out);
@@ -75,6 +77,15 @@ static void test_supervisor(void)
     in.f_d = INFINITY;
     sg_supervisor_step(&cfg, &in, &out);
     SG_CHECK(out.f_d == 7.5f && (out.flags & SG_SUP_FD_NONFINITE));
+
+    in = fresh(1000000u);  // velocity windows: 100 ms old is fresh, older is stale, none is stale
+    in.window_arrival_us[0] = 1000000u - 100000u;
+    sg_supervisor_step(&cfg, &in, &out);
+    SG_CHECK(out.flags == 0);
+    in.window_arrival_us[0] = 1000000u - 100001u;
+    in.window_seen[1] = 0;
+    sg_supervisor_step(&cfg, &in, &out);
+    SG_CHECK(out.flags == (SG_SUP_VEL1_STALE | SG_SUP_VEL2_STALE));  // the force loop is not affected
 
     in = fresh(1000000u);  // link down, idle
     in.link_up = 0;

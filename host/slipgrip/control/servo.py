@@ -61,11 +61,12 @@ class Window:
 
 @dataclass
 class ServoConfig:
-    """period s (0.002 or 0.001), F/T staleness limit s, |f_d| limit N, Net F/T counts per unit, and in real
-    time the SCHED_FIFO priority to ask for (0: none) and whether to mlockall."""
+    """period s (0.002 or 0.001), F/T and velocity staleness limits s, |f_d| limit N, Net F/T counts per unit,
+    and in real time the SCHED_FIFO priority to ask for (0: none) and whether to mlockall."""
 
     period: float = 0.002
     ft_max_age: float = 0.05
+    velocity_max_age: float = 0.1
     max_force: float = 45.0
     counts_per_force: float = 1e6
     counts_per_torque: float = 1e6
@@ -83,6 +84,7 @@ class Servo:
         lib.sg_servo_default_config(cfg)
         cfg.period_us = int(round(c.period * 1e6))
         cfg.supervisor.ft_max_age_us = int(round(c.ft_max_age * 1e6))
+        cfg.supervisor.velocity_max_age_us = int(round(c.velocity_max_age * 1e6))
         cfg.supervisor.max_force = c.max_force
         cfg.counts_per_force, cfg.counts_per_torque = c.counts_per_force, c.counts_per_torque
         cfg.priority, cfg.lock_memory = int(c.priority), int(bool(c.lock_memory))
