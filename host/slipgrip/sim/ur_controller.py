@@ -506,7 +506,10 @@ class SimulatedURController:
         period and stamps `timestamp` = cycles × period. This is not a real-time OS: when the thread wakes
         late it runs the missed cycles back to back (to the host that looks like packages delayed by the
         network and arriving in a burst); the program's watchdog does not count those catch-up cycles, so the
-        simulator's own stalls do not look like a silent host. More than 0.1 s behind, it skips the cycles."""
+        simulator's own stalls do not look like a silent host. More than 0.1 s behind, it runs the missed
+        cycles at once without sending their packages. Either way no cycle is lost: like a real controller's,
+        `timestamp` stays on real time (the host maps it to its own clock to sample the setpoints; a clock
+        that fell behind would make the arm play the host's moves late)."""
         period = 1.0 / self.control_rate
         next_t = time.monotonic()
         while not self._closing:
@@ -517,14 +520,21 @@ class SimulatedURController:
             else:
                 self.max_lateness = max(self.max_lateness, -delay)
                 if delay < -0.1:
-                    next_t = time.monotonic()
+                    missed = int(-delay / period)
+                    with self._lock:
+                        for _ in range(missed):
+                            self._cycle(period, catching_up=True)
+                    next_t += missed * period
             catching_up = time.monotonic() - next_t > period
             with self._lock:
-                self.cycles += 1
-                self._time = self.cycles * period
-                self._catching_up = catching_up
-                self._step(period, self._time)
+                self._cycle(period, catching_up)
             self._emit(time.monotonic())
+
+    def _cycle(self, period: float, catching_up: bool) -> None:
+        self.cycles += 1
+        self._time = self.cycles * period
+        self._catching_up = catching_up
+        self._step(period, self._time)
 
     def _register_target(self) -> tuple[np.ndarray, np.ndarray]:
         r = ur_script.POSE_REGISTER
@@ -607,9 +617,12 @@ class SimulatedURController:
         v_ff, w_ff = np.zeros(3), np.zeros(3)
         hist = self._target_hist
         if len(hist) == 2 and now - hist[1][0] < 1.5 * period:
-            (_, p0, r0), (_, p1, r1) = hist  # servoj's t: the host promised a setpoint every period
-            v_ff = (p1 - p0) / period
-            w_ff = rotation_vector(r1 @ r0.T) / period
+            # servoj's t: the host promised a setpoint every period; when this simulator skipped a package
+            # (a late thread catching up) the host's next setpoint is that many periods further along
+            (t0, p0, r0), (t1, p1, r1) = hist
+            step = max(period, t1 - t0)
+            v_ff = (p1 - p0) / step
+            w_ff = rotation_vector(r1 @ r0.T) / step
         self._target = (p_t, r_t)
         v_cmd = v_ff + (p_t - self._p) / tau
         w_cmd = w_ff + rotation_vector(r_t @ self._r.T) / tau
