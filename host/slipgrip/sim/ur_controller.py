@@ -503,31 +503,29 @@ class SimulatedURController:
     # -- the control cycle --------------------------------------------------------------------------------
     def _control_loop(self) -> None:
         """Fixed control cycles like a real-time controller: every cycle advances the arm by exactly one
-        period and stamps `timestamp` = cycles × period. This is not a real-time OS: when the thread wakes
-        late it runs the missed cycles back to back (to the host that looks like packages delayed by the
-        network and arriving in a burst); the program's watchdog does not count those catch-up cycles, so the
-        simulator's own stalls do not look like a silent host. More than 0.1 s behind, it runs the missed
-        cycles at once without sending their packages. Either way no cycle is lost: like a real controller's,
+        period and stamps `timestamp` = cycles × period, and no cycle is lost: like a real controller's,
         `timestamp` stays on real time (the host maps it to its own clock to sample the setpoints; a clock
-        that fell behind would make the arm play the host's moves late)."""
+        that fell behind would make the arm play the host's moves late). This is not a real-time OS: when the
+        thread wakes late it runs the missed cycles at once without sending their packages (to the host that
+        looks like a busy controller skipping packages), then the current one, which it sends. The host had
+        no package to answer in those cycles, so the program's watchdog does not count them (the simulator's
+        own stalls do not look like a silent host) and servoj goes on along the host's last setpoint step."""
         period = 1.0 / self.control_rate
         next_t = time.monotonic()
         while not self._closing:
             next_t += period
             delay = next_t - time.monotonic()
+            missed = 0
             if delay > 0:
                 time.sleep(delay)
             else:
                 self.max_lateness = max(self.max_lateness, -delay)
-                if delay < -0.1:
-                    missed = int(-delay / period)
-                    with self._lock:
-                        for _ in range(missed):
-                            self._cycle(period, catching_up=True)
-                    next_t += missed * period
-            catching_up = time.monotonic() - next_t > period
+                missed = int(-delay / period)
             with self._lock:
-                self._cycle(period, catching_up)
+                for _ in range(missed):
+                    self._cycle(period, catching_up=True)
+                self._cycle(period, catching_up=missed > 0)
+            next_t += missed * period
             self._emit(time.monotonic())
 
     def _cycle(self, period: float, catching_up: bool) -> None:
@@ -616,13 +614,16 @@ class SimulatedURController:
         controller's speed and acceleration limits."""
         v_ff, w_ff = np.zeros(3), np.zeros(3)
         hist = self._target_hist
-        if len(hist) == 2 and now - hist[1][0] < 1.5 * period:
+        ahead = now - hist[-1][0] - period if hist else 0.0  # how long the newest setpoint is overdue
+        if len(hist) == 2 and (ahead < 0.5 * period or self._catching_up and ahead < self._run.params.watchdog):
             # servoj's t: the host promised a setpoint every period; when this simulator skipped a package
             # (a late thread catching up) the host's next setpoint is that many periods further along
             (t0, p0, r0), (t1, p1, r1) = hist
             step = max(period, t1 - t0)
             v_ff = (p1 - p0) / step
             w_ff = rotation_vector(r1 @ r0.T) / step
+            if self._catching_up and ahead > 0:  # where the setpoints the host had no package to answer would be
+                p_t, r_t = p_t + v_ff * ahead, rotation_matrix(w_ff * ahead) @ r_t
         self._target = (p_t, r_t)
         v_cmd = v_ff + (p_t - self._p) / tau
         w_cmd = w_ff + rotation_vector(r_t @ self._r.T) / tau
