@@ -202,7 +202,10 @@ class RTDEClient:
             with self._send_lock:
                 sock.sendall(data)
         except OSError as e:
-            err = ConnectionError(f"sending to the controller failed: {e}")
+            # a broken pipe or a reset is the controller having closed the connection, noticed while sending
+            closed = "the controller closed the connection; " if isinstance(e, (BrokenPipeError,
+                                                                              ConnectionResetError)) else ""
+            err = ConnectionError(f"{closed}sending to the controller failed: {e}")
             self._fail(err)
             raise RTDEError(f"RTDE connection to {self.address} lost: {e}") from e
 
