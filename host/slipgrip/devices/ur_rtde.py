@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import collections
 import dataclasses
+import gc
 import logging
 import math
 import queue
@@ -541,6 +542,7 @@ class URRobot(PaperMoves):
         self._last_values: dict | None = None
         self._secondary: socket.socket | None = None
         self._closed = False
+        self._froze_gc = False
         self._clock_offset: float | None = None   # clock() − controller timestamp, s
         self._offset_ts: float | None = None
         self.on_state: Callable[[float, WristState], None] | None = None  # called per sample (host time)
@@ -567,6 +569,12 @@ class URRobot(PaperMoves):
                                  f"{'.'.join(map(str, client.version))} sends ({client.max_frequency:g} Hz)")
             client.setup_outputs(OUTPUT_FIELDS, c.frequency)
             self._inputs = client.setup_inputs(INPUT_FIELDS)
+            # a full garbage collection stops every thread, the one answering each sample with a setpoint
+            # too (a gen-2 pass over a test session's objects took up to 0.4 s): what exists now is frozen
+            # out of the collector's passes while the arm follows (`close` thaws it)
+            gc.collect()
+            gc.freeze()
+            self._froze_gc = True
             client.start()
             first = client.wait_sample(timeout=c.timeout)
             problem = self._mode_problem(first.values)
@@ -661,6 +669,9 @@ class URRobot(PaperMoves):
             self._streaming = False
             self._monitoring = False
             self._closed = True
+            froze, self._froze_gc = self._froze_gc, False
+        if froze:
+            gc.unfreeze()
         if self._client is not None:
             self._client.close()
         if self._secondary is not None:
