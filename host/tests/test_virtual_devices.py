@@ -158,10 +158,24 @@ def test_gripper_session_in_real_time_against_the_virtual_plant():
             x0 = vp.plant.object_pose[0]
             g.hold(0.5)
             assert abs(vp.plant.object_pose[0] - x0) < 0.002
+            # the two boards run on their own crystals, their windows out of phase: sample when each arrived
+            arrivals = [set(), set()]
+            for _ in range(40):
+                g.run(0.004)
+                snap = g.servo.snapshot()
+                for k in (0, 1):
+                    arrivals[k].add(snap.window_arrival_us[k] * 1e-6)
+            a, b = np.array(sorted(arrivals[0])[1:-1]), np.array(sorted(arrivals[1])[1:-1])
+            gap = float(np.median(np.min(np.abs(a[:, None] - b[None, :]), axis=1)))
+            pairs0, t0 = g.pairs, g.rt.now()
             measured = g.slide(0.015, 1.5)
+            steps, periods = g.pairs - pairs0, (g.rt.now() - t0) * 120.0
             slid = vp.plant.object_pose[0] - x0
             print(f"real time: μ_c {contact.mu_c:.3f}, r {contact.r * 1e3:.2f} mm, slide 15 mm → {slid * 1e3:.1f} mm "
-                  f"(sensors {measured * 1e3:.1f} mm)")
+                  f"(sensors {measured * 1e3:.1f} mm); windows {gap * 1e3:.1f} ms apart, {steps} controller steps "
+                  f"in {periods:.0f} window periods")
+            assert gap >= 0.001  # out of phase (a controller stepped per window of either board ran 2x fast)
+            assert steps == pytest.approx(periods, rel=0.05)  # once per pair of windows
             assert vp.wrist_error is None and vp.wrist_updates > 1000, (vp.wrist_error, vp.wrist_updates)
             assert slid == pytest.approx(0.015, abs=0.007) and measured == pytest.approx(slid, abs=0.005), \
                 (g.state.events, g.state.log[-1])
