@@ -94,6 +94,8 @@ struct sg_servo_rt {
     int wake[2];                     ///< pipe: Python queued bytes to send
     uint8_t realtime, memory_locked;
     int32_t realtime_errno, mlock_errno;
+    int dma_fd;                      ///< /dev/cpu_dma_latency held at 0 µs (no deep C-states), or −1
+    int32_t dma_errno;
 };
 
 static void lock(sg_servo_t *self)
@@ -583,6 +585,8 @@ void sg_servo_snapshot(sg_servo_t *self, sg_servo_snapshot_t *out)
         out->memory_locked = self->rt->memory_locked;
         out->realtime_errno = self->rt->realtime_errno;
         out->mlock_errno = self->rt->mlock_errno;
+        out->cpu_latency_held = self->rt->dma_fd >= 0;
+        out->cpu_latency_errno = self->rt->dma_errno;
         out->running = (uint8_t)(self->rt->running != 0);
     }
     unlock(self);
@@ -836,6 +840,19 @@ sg_status_t sg_servo_start(sg_servo_t *self, int gripper_fd, int velsense1_fd, i
     pthread_mutex_init(&rt->mutex, &ma);
     pthread_mutexattr_destroy(&ma);
     pthread_cond_init(&rt->windows_cond, NULL);
+    rt->dma_fd = -1;
+    if (self->cfg.priority > 0) {
+        // PM QoS: while this fd is open the CPUs stay out of deep idle states, whose exit latency (a VM's
+        // halted vCPU above all) made an idle machine wake the loop up to ~180 µs late at p99
+        const int fd = open("/dev/cpu_dma_latency", O_WRONLY | O_CLOEXEC);
+        const int32_t zero = 0;
+        if (fd >= 0 && write(fd, &zero, sizeof zero) == (ssize_t)sizeof zero) {
+            rt->dma_fd = fd;
+        } else {
+            rt->dma_errno = errno;
+            if (fd >= 0) { close(fd); }
+        }
+    }
     if (self->cfg.lock_memory) {
         if (mlockall(MCL_CURRENT | MCL_FUTURE) == 0) {
             rt->memory_locked = 1;
@@ -852,6 +869,7 @@ sg_status_t sg_servo_start(sg_servo_t *self, int gripper_fd, int velsense1_fd, i
     if (started != 0) {
         self->rt = NULL;
         if (rt->memory_locked) { munlockall(); }
+        if (rt->dma_fd >= 0) { close(rt->dma_fd); }
         close(rt->wake[0]);
         close(rt->wake[1]);
         pthread_mutex_destroy(&rt->mutex);
@@ -927,6 +945,7 @@ void sg_servo_stop(sg_servo_t *self)
     }
     close(rt->wake[0]);
     close(rt->wake[1]);
+    if (rt->dma_fd >= 0) { close(rt->dma_fd); }
     if (rt->memory_locked) { munlockall(); }
     self->rt = NULL;
     pthread_mutex_destroy(&rt->mutex);

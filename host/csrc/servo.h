@@ -193,6 +193,8 @@ typedef struct sg_servo_snapshot {
     uint8_t memory_locked;           ///< mlockall succeeded
     int32_t realtime_errno;          ///< why SCHED_FIFO was refused (0: granted or not asked)
     int32_t mlock_errno;             ///< why mlockall was refused (0: granted or not asked)
+    uint8_t cpu_latency_held;        ///< /dev/cpu_dma_latency held at 0 µs while running (asked with priority)
+    int32_t cpu_latency_errno;       ///< why it could not be opened (0: held or not asked)
     uint8_t running;                 ///< the real-time thread runs
 } sg_servo_snapshot_t;
 
@@ -295,8 +297,8 @@ void sg_servo_snapshot(sg_servo_t *self, sg_servo_snapshot_t *out);
 
 /// Starts the real-time thread on the device fds (−1: absent), which it owns from now on (and closes at
 /// stop). fds are made non-blocking. Returns SG_OK, SG_ERR_STATE (already running) or SG_ERR_RANGE (the
-/// thread could not start). SCHED_FIFO / mlockall are asked for as configured; the snapshot says whether
-/// they were granted and why not.
+/// thread could not start). SCHED_FIFO (with a PM QoS CPU latency of 0 µs through /dev/cpu_dma_latency)
+/// and mlockall are asked for as configured; the snapshot says whether they were granted and why not.
 sg_status_t sg_servo_start(sg_servo_t *self, int gripper_fd, int velsense1_fd, int velsense2_fd, int ft1_fd,
                            int ft2_fd);
 

@@ -203,7 +203,7 @@ def run_benchmarks(json_path: str | None = None, quick: bool = False, instructio
     lines: list[str] = []
     passed = True
     parts = [lambda: velsense_period(1.0 if quick else 2.0), lambda: simulation_speed(quick),
-             lambda: loop_jitter(1.0 if quick else 3.0)]
+             lambda: loop_jitter(1.0 if quick else 10.0)]
     if instructions:
         parts += [lambda: run_tool("measure_instructions.py"), lambda: run_tool("measure_memory.py")]
     for part in parts:

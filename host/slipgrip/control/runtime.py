@@ -174,6 +174,9 @@ class RealtimeRuntime:
         if self.servo.config.priority and not snap.realtime:
             self.notes.append(f"SCHED_FIFO not permitted (errno {snap.realtime_errno}): the servo thread runs at "
                               "normal priority")
+        if self.servo.config.priority and not snap.cpu_latency_held:
+            self.notes.append(f"/dev/cpu_dma_latency not writable (errno {snap.cpu_latency_errno}): the CPUs may "
+                              "sleep in deep idle states and wake the loop late")
         if self.servo.config.lock_memory and not snap.memory_locked:
             self.notes.append(f"mlockall not permitted (errno {snap.mlock_errno}): memory may be paged")
         self._seen = 0
