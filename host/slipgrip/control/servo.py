@@ -20,7 +20,7 @@ from typing import Callable, Iterable
 import numpy as np
 
 from slipgrip._core import ffi, lib
-from slipgrip.protocol import NACK_REASONS, Decoder, Message, encode
+from slipgrip.protocol import Decoder, Message, encode
 
 GRIPPER, VELSENSE1, VELSENSE2 = lib.SG_SERVO_GRIPPER, lib.SG_SERVO_VELSENSE1, lib.SG_SERVO_VELSENSE2
 IDLE, FORCE = lib.SG_SERVO_IDLE, lib.SG_SERVO_FORCE
@@ -288,7 +288,7 @@ class ServoLink:
             raise DeviceError(f"{self.port_name}: the servo's queue towards the device is full")
 
     def request(self, name: str, expect: Iterable[str] = ("ack",), timeout: float | None = None, **fields) -> Message:
-        from slipgrip.devices.link import DeviceError
+        from slipgrip.devices.link import DeviceError, take_reply
         from slipgrip.protocol import message_id
         expect = tuple(expect)
         self.pump.pump()
@@ -298,15 +298,9 @@ class ServoLink:
         deadline = self.pump.now() + limit
         while True:
             self.pump.pump()
-            while self._replies:
-                msg = self._replies.popleft()
-                if msg.name in ("ack", "nack") and (msg.acked_seq != seq or msg.acked_id != mid):
-                    continue
-                if msg.name == "nack":
-                    reason = NACK_REASONS.get(msg.reason, f"reason {msg.reason}")
-                    raise DeviceError(f"{self.port_name}: {name} refused: {reason} (detail {msg.detail})")
-                if msg.name in expect:
-                    return msg
+            msg = take_reply(self._replies, self.port_name, name, seq, expect, acked_id=mid)
+            if msg is not None:
+                return msg
             if self.pump.now() > deadline:
                 raise DeviceError(f"{self.port_name}: no answer to {name} within {limit:.2f} s")
             self.pump.wait(0.001)

@@ -19,6 +19,24 @@ class DeviceError(RuntimeError):
     """The device refused a request (NACK) or did not answer in time."""
 
 
+def take_reply(replies: collections.deque, port_name: str, name: str, seq: int, expect: tuple[str, ...],
+               acked_id: int | None = None) -> Message | None:
+    """Consumes `replies` up to the answer to request `name` (sequence `seq`, and message id `acked_id` when
+    given): an ACK naming it, or the first reply of a kind in `expect`; a NACK naming it raises DeviceError
+    with the reason. None when no answer is there yet."""
+    while replies:
+        msg = replies.popleft()
+        other_id = acked_id is not None and msg.acked_id != acked_id
+        if msg.name in ("ack", "nack") and (msg.acked_seq != seq or other_id):
+            continue
+        if msg.name == "nack":
+            reason = NACK_REASONS.get(msg.reason, f"reason {msg.reason}")
+            raise DeviceError(f"{port_name}: {name} refused: {reason} (detail {msg.detail})")
+        if msg.name in expect:
+            return msg
+    return None
+
+
 class SerialLink:
     """Frames over a pyserial port. `port` is anything pyserial's serial_for_url accepts (a device path,
     a pty path, ``loop://``).
@@ -165,15 +183,9 @@ class SerialLink:
         deadline = time.monotonic() + (self.timeout if timeout is None else timeout)
         with self._cond:
             while True:
-                while self._replies:
-                    msg = self._replies.popleft()
-                    if msg.name in ("ack", "nack") and msg.acked_seq != seq:
-                        continue
-                    if msg.name == "nack":
-                        reason = NACK_REASONS.get(msg.reason, f"reason {msg.reason}")
-                        raise DeviceError(f"{self.port_name}: {name} refused: {reason} (detail {msg.detail})")
-                    if msg.name in expect:
-                        return msg
+                msg = take_reply(self._replies, self.port_name, name, seq, expect)
+                if msg is not None:
+                    return msg
                 left = deadline - time.monotonic()
                 if left <= 0:
                     raise DeviceError(f"{self.port_name}: no answer to {name} within "
@@ -185,25 +197,23 @@ class SerialLink:
         returns a duplicate of the port's fd, which the caller owns. This link is closed afterwards."""
         import os
 
-        self._running = False
-        try:
-            self._serial.cancel_read()
-        except (AttributeError, serial.SerialException, OSError):
-            pass
-        self._thread.join(timeout=1.0)
+        self._stop_reader()
         if not self.connected:
             raise DeviceError(f"{self.port_name}: disconnected, nothing to hand over")
         fd = os.dup(self._serial.fileno())
         self._serial.close()
         return fd
 
-    def close(self) -> None:
+    def _stop_reader(self) -> None:
         self._running = False
         try:
             self._serial.cancel_read()
         except (AttributeError, serial.SerialException, OSError):
             pass
         self._thread.join(timeout=1.0)
+
+    def close(self) -> None:
+        self._stop_reader()
         self._serial.close()
 
     def __enter__(self) -> "SerialLink":
