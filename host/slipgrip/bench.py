@@ -162,38 +162,48 @@ def _busy_core():
     return subprocess.Popen([sys.executable, "-c", "while True: pass"])
 
 
-def loop_jitter(seconds: float = 3.0) -> tuple[dict[str, float], list[str], bool]:
+def loop_jitter(seconds: float = 4.0, runs: int = 3) -> tuple[dict[str, float], list[str], bool]:
     """Period error of the host servo's grasp-force loop (C thread) at 500 Hz and 1 kHz, from its own tick
     stamps, against the virtual plant served by another process (gripper pty, two Net F/T, two velocity
-    sensors), grasping at 5 N; and at 1 kHz again with one core kept busy by a third process."""
+    sensors), grasping at 5 N; and at 1 kHz again with one core kept busy by a third process. Each figure is
+    the median over `runs` sessions of `seconds` each (one hiccup of the shared virtual machine should not
+    decide it); the worst session's p99 and the largest error are reported beside it."""
     from slipgrip.session import Gripper, SessionConfig
     from slipgrip.sim.virtual import ServedPlant
 
     out: dict[str, float] = {}
     lines = []
-    with ServedPlant(seconds=12 * seconds + 60) as served:
+    with ServedPlant(seconds=12 * runs * seconds + 60) as served:
         for period, label, loaded in ((0.002, "500hz", False), (0.001, "1khz", False), (0.001, "1khz_loaded", True)):
+            p50s, p99s, worst, late = [], [], 0.0, 0
             busy = _busy_core() if loaded else None
             try:
-                with Gripper.open(served.gripper, served.ft, served.velsense,
-                                  config=SessionConfig(period=period, on_exit="release", realtime_priority=True)) as g:
-                    g.grasp(5.0)
-                    first = len(g.state.log)
-                    g.run(seconds)
-                    ticks = np.array([row[0] for row in g.state.log[first:]])
-                    out["loop.realtime_priority"] = float(g.rt.realtime_priority)
-                    out[f"loop.ticks_late_{label}"] = float(g.servo.snapshot().late_ticks)
+                for _ in range(runs):
+                    with Gripper.open(served.gripper, served.ft, served.velsense,
+                                      config=SessionConfig(period=period, on_exit="release")) as g:
+                        g.grasp(5.0)
+                        first = len(g.state.log)
+                        g.run(seconds)
+                        ticks = np.array([row[0] for row in g.state.log[first:]])
+                        out["loop.realtime_priority"] = float(g.rt.realtime_priority)
+                        late += int(g.servo.snapshot().late_ticks)
+                    err = np.abs(np.diff(ticks) - period) * 1e6
+                    p50s.append(float(np.median(err)))
+                    p99s.append(float(np.percentile(err, 99)))
+                    worst = max(worst, float(err.max()))
             finally:
                 if busy is not None:
                     busy.kill()
                     busy.wait()
-            err = np.abs(np.diff(ticks) - period) * 1e6
-            out[f"loop.jitter_p50_us_{label}"] = float(np.median(err))
-            out[f"loop.jitter_p99_us_{label}"] = float(np.percentile(err, 99))
-            out[f"loop.jitter_max_us_{label}"] = float(err.max())
-            p99 = out[f"loop.jitter_p99_us_{label}"]
+            p99 = statistics.median(p99s)
+            out[f"loop.jitter_p50_us_{label}"] = statistics.median(p50s)
+            out[f"loop.jitter_p99_us_{label}"] = p99
+            out[f"loop.jitter_p99_worst_us_{label}"] = max(p99s)
+            out[f"loop.jitter_max_us_{label}"] = worst
+            out[f"loop.ticks_late_{label}"] = float(late)
             lines.append(f"goal loop.jitter_p99_us_{label}: {p99:.0f} <= {LOOP_JITTER_P99_US:.0f} "
-                         f"{'OK' if p99 <= LOOP_JITTER_P99_US else 'MISSED'} (SCHED_FIFO "
+                         f"{'OK' if p99 <= LOOP_JITTER_P99_US else 'MISSED'} (median of {runs} runs: "
+                         f"{', '.join(f'{x:.0f}' for x in p99s)}; SCHED_FIFO "
                          f"{'on' if out['loop.realtime_priority'] else 'not permitted'})")
     return out, lines, True
 
@@ -203,7 +213,7 @@ def run_benchmarks(json_path: str | None = None, quick: bool = False, instructio
     lines: list[str] = []
     passed = True
     parts = [lambda: velsense_period(1.0 if quick else 2.0), lambda: simulation_speed(quick),
-             lambda: loop_jitter(1.0 if quick else 10.0)]
+             lambda: loop_jitter(1.0, 1) if quick else loop_jitter()]
     if instructions:
         parts += [lambda: run_tool("measure_instructions.py"), lambda: run_tool("measure_memory.py")]
     for part in parts:
