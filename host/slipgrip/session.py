@@ -383,8 +383,8 @@ class Gripper:
     def run(self, seconds: float) -> None:
         """Keeps the current mode for `seconds`."""
         t_end = self.rt.now() + max(seconds, self.config.period)
-        while self.rt.now() < t_end - 1e-9:
-            self._step(min(t_end - self.rt.now(), self.POLL))
+        while (left := t_end - self.rt.now()) > 1e-9:
+            self._step(min(left, self.POLL))
 
     #: longest wait between looks at the servo, s (the velocity staleness limit is 0.1 s)
     POLL = 0.01
@@ -429,8 +429,8 @@ class Gripper:
         tare = self.servo.tare
         samples = []
         t_end = self.rt.now() + seconds
-        while self.rt.now() < t_end:
-            self._step(min(self.POLL, t_end - self.rt.now()))
+        while (left := t_end - self.rt.now()) > 0:
+            self._step(min(self.POLL, left))
             samples.append(self.readings.ft + tare)
         if len(self.state.log) == first:
             raise RuntimeError("no F/T data to tare with")

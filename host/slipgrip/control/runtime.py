@@ -190,7 +190,7 @@ class RealtimeRuntime:
 
     def _wait(self, seconds: float) -> None:
         import time
-        time.sleep(seconds)
+        time.sleep(max(0.0, seconds))
 
     def advance(self, seconds: float, until_window: bool = True) -> None:
         """Waits (without the GIL) until a new velocity window arrived or `seconds` passed."""
