@@ -50,7 +50,10 @@ def test_watchdog_trips_and_needs_rearm(gripper, measure):
     tripped = gripper.wait_state("watchdog", timeout=1.0)
     delay_ms = (tripped.time_us - sent) / 1e3
     measure(watchdog_ms=timeout_ms, tripped_after_ms=round(delay_ms, 2))
-    assert timeout_ms - 1 <= delay_ms <= timeout_ms + 2 + 1e3 / gripper.get("telemetry_hz")
+    # low: the ping may arrive one USB full-speed frame (1 ms, + 0.1 ms jitter on the virtual link) after the
+    # command, and the firmware's 50 µs loop takes each up at its next pass; high: timeout + 2 ms + one
+    # telemetry period (the trip shows in the next telemetry frame)
+    assert timeout_ms - 1.15 <= delay_ms <= timeout_ms + 2 + 1e3 / gripper.get("telemetry_hz")
     with pytest.raises(DeviceError, match="bad_state"):
         gripper.link.request("gripper_command", voltage=0.0, timeout=0.3)
     gripper.arm()

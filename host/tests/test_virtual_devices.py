@@ -35,7 +35,9 @@ def test_gripper_over_pty_handshake_drive_watchdog_and_rearm(gripper):
     sent = gripper.ping().device_time_us
     tripped = gripper.wait_state("watchdog", timeout=1.0)
     assert tripped.time_us - sent <= 50_000 + 2_000 + 1_000  # trip ≤ timeout + 2 ms; 1 ms telemetry grid
-    assert tripped.time_us - sent >= 50_000 - 1_000
+    # the ping may land one USB frame after the command (the virtual link: 1 ms frames + ≤ 0.1 ms jitter),
+    # and the firmware's 50 µs loop takes each up at its next pass
+    assert tripped.time_us - sent >= 50_000 - (1_000 + 100 + 50)
     assert tripped.flags & lib.SG_GRIPPER_FLAG_WD_HOLD and tripped.watchdog_trips == 1
     with pytest.raises(DeviceError, match="not armed|bad_state"):
         gripper.link.request("gripper_command", voltage=1.0, timeout=0.2)
