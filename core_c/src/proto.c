@@ -233,6 +233,14 @@ void sg_proto_decoder_init(sg_proto_decoder_t *self)
     if (self != NULL) { memset(self, 0, sizeof *self); }
 }
 
+void sg_proto_decoder_resync(sg_proto_decoder_t *self)
+{
+    if (self != NULL) {
+        self->len = 0;
+        self->overflow = 0;
+    }
+}
+
 static void bump(uint32_t *counter)
 {
     if (*counter < UINT32_MAX) { (*counter)++; }

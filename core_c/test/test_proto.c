@@ -230,6 +230,27 @@ static void test_params_persist_and_corruption(void)
     SG_CHECK(sg_params_save(&p, &hal) == SG_ERR_STATE);
 }
 
+static void test_resync_drops_a_partial_frame_and_keeps_counts(void)
+{
+    const sg_msg_gripper_command_t cmd = {.voltage = 2.0f};
+    uint8_t good[SG_PROTO_MAX_ENCODED];
+    size_t n = 0;
+    SG_CHECK(sg_proto_encode(SG_MSG_GRIPPER_COMMAND, 9, &cmd, good, sizeof good, &n) == SG_OK);
+    sg_proto_decoder_t dec;
+    sg_proto_decoder_init(&dec);
+    sg_proto_frame_t f[2];
+    SG_CHECK(decode_stream(&dec, good, n, f, 2) == 1 && dec.frames == 1);
+    // without a resync, a frame split in two is put back together
+    SG_CHECK(decode_stream(&dec, good, 5, f, 2) == 0);
+    SG_CHECK(decode_stream(&dec, good + 5, n - 5, f, 2) == 1 && dec.frames == 2);
+    // with one between the halves (the cable was out), the second half alone is not a frame
+    SG_CHECK(decode_stream(&dec, good, 5, f, 2) == 0);
+    sg_proto_decoder_resync(&dec);
+    SG_CHECK(dec.len == 0 && dec.frames == 2);  // the counters stay
+    SG_CHECK(decode_stream(&dec, good + 5, n - 5, f, 2) == 0 && dec.frames == 2);
+    SG_CHECK(decode_stream(&dec, good, n, f, 2) == 1 && dec.frames == 3);
+}
+
 int main(void)
 {
     test_crc_check_value();
@@ -237,6 +258,7 @@ int main(void)
     test_round_trip_telemetry();
     test_corruption_is_counted_never_delivered();
     test_wrong_length_for_id();
+    test_resync_drops_a_partial_frame_and_keeps_counts();
     test_params_persist_and_corruption();
     return sg_test_finish();
 }

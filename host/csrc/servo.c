@@ -377,7 +377,7 @@ static void tick_locked(sg_servo_t *self, uint64_t now_us, uint64_t deadline_us)
     in.now_us = now_us;
     for (uint32_t k = 0; k < SG_SERVO_BOXES; k++) {
         in.ft_arrival_us[k] = self->box[k].arrival_us;
-        in.ft_seen[k] = self->box[k].seen && self->box[k].stats.records > 0;
+        in.ft_seen[k] = self->box[k].stats.records > 0;
         in.ft_status[k] = self->box[k].status;
         in.window_arrival_us[k] = self->last_window[k].arrival_us;
         in.window_seen[k] = self->windows[k] > 0;
@@ -493,7 +493,19 @@ static void link_failed_locked(sg_servo_t *self, uint32_t link)
     if (self->link_up[link]) { self->link_failures[link]++; }
     self->link_up[link] = 0;
     self->tx[link].len = 0;  // nothing queued for a cable that is gone survives it
-    sg_proto_decoder_init(&self->decoder[link]);  // a frame cut by the unplug must not swallow the next
+    sg_proto_decoder_resync(&self->decoder[link]);  // a frame cut by the unplug must not swallow the next
+}
+
+/// The link works again (a new fd): the gripper in FORCE mode is re-armed before the next command, with
+/// the PI started afresh.
+static void link_restored_locked(sg_servo_t *self, uint32_t link)
+{
+    self->link_up[link] = 1;
+    sg_proto_decoder_resync(&self->decoder[link]);
+    if (link == SG_SERVO_GRIPPER && self->mode == SG_SERVO_FORCE) {
+        self->rearm_pending = 1;
+        sg_force_pi_reset(&self->pi);
+    }
 }
 
 void sg_servo_set_link_failed(sg_servo_t *self, uint32_t link, uint8_t failed)
@@ -503,11 +515,7 @@ void sg_servo_set_link_failed(sg_servo_t *self, uint32_t link, uint8_t failed)
     if (failed) {
         link_failed_locked(self, link);
     } else if (!self->link_up[link]) {
-        self->link_up[link] = 1;
-        if (link == SG_SERVO_GRIPPER && self->mode == SG_SERVO_FORCE) {
-            self->rearm_pending = 1;
-            sg_force_pi_reset(&self->pi);
-        }
+        link_restored_locked(self, link);
     }
     unlock(self);
 }
@@ -700,22 +708,7 @@ static void install_fds(sg_servo_t *self)
         rt->fd[link] = rt->pending_fd[link];
         rt->pending_fd[link] = -2;
         self->link_open[link] = rt->fd[link] >= 0;
-        sg_proto_decoder_t keep = self->decoder[link];
-        sg_proto_decoder_init(&self->decoder[link]);
-        // keep the counters across a re-plug (they count what was dropped), only the buffer restarts
-        self->decoder[link].frames = keep.frames;
-        self->decoder[link].crc_errors = keep.crc_errors;
-        self->decoder[link].cobs_errors = keep.cobs_errors;
-        self->decoder[link].length_errors = keep.length_errors;
-        self->decoder[link].oversize = keep.oversize;
-        self->decoder[link].unknown_id = keep.unknown_id;
-        if (rt->fd[link] >= 0) {
-            self->link_up[link] = 1;
-            if (link == SG_SERVO_GRIPPER && self->mode == SG_SERVO_FORCE) {
-                self->rearm_pending = 1;
-                sg_force_pi_reset(&self->pi);
-            }
-        }
+        if (rt->fd[link] >= 0) { link_restored_locked(self, link); }
     }
     pthread_mutex_unlock(&rt->mutex);
 }

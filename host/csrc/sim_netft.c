@@ -287,7 +287,7 @@ static void socket_send(void *ctx, const uint8_t *data, size_t len, uint32_t add
     (void)sendto(self->fd, data, len, 0, (const struct sockaddr *)&to, sizeof to);  // lost when full, like UDP
 }
 
-int32_t sg_sim_netft_open(sg_sim_netft_t *self)
+int sg_sim_udp_open_loopback(uint16_t *port)
 {
     const int fd = socket(AF_INET, SOCK_DGRAM, 0);
     if (fd < 0) { return -1; }
@@ -304,8 +304,17 @@ int32_t sg_sim_netft_open(sg_sim_netft_t *self)
         errno = e;
         return -1;
     }
+    *port = ntohs(a.sin_port);
+    return fd;
+}
+
+int32_t sg_sim_netft_open(sg_sim_netft_t *self)
+{
+    uint16_t port = 0;
+    const int fd = sg_sim_udp_open_loopback(&port);
+    if (fd < 0) { return -1; }
     self->fd = fd;
-    self->port = ntohs(a.sin_port);
+    self->port = port;
     self->send = socket_send;
     self->send_ctx = self;
     return 0;

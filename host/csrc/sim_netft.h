@@ -142,6 +142,10 @@ uint32_t sg_sim_netft_ft_sequence(const sg_sim_netft_t *self, uint64_t now_us);
 void sg_sim_netft_encode_record(uint8_t *out, uint32_t rdt_sequence, uint32_t ft_sequence,
                                 uint32_t status, const int32_t counts[6]);
 
+/// A UDP socket bound to 127.0.0.1 on an ephemeral port (written to *port), non-blocking. Returns the fd,
+/// or −1 (errno set).
+int sg_sim_udp_open_loopback(uint16_t *port);
+
 /// Opens the box's UDP socket on 127.0.0.1 with an ephemeral port (self->port), non-blocking, and points
 /// `send` at it. Returns 0, or −1 (errno set).
 int32_t sg_sim_netft_open(sg_sim_netft_t *self);

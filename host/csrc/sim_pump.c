@@ -508,23 +508,14 @@ uint32_t sg_sim_pump_new_sessions(const sg_sim_pump_t *self) { return self->new_
 int32_t sg_sim_pump_serve_truth(sg_sim_pump_t *self, struct sg_plant_gripper *plant)
 {
     if (self == NULL || plant == NULL || self->truth_fd >= 0) { return -1; }
-    const int fd = socket(AF_INET, SOCK_DGRAM, 0);
+    uint16_t port = 0;
+    const int fd = sg_sim_udp_open_loopback(&port);
     if (fd < 0) { return -1; }
-    struct sockaddr_in a;
-    memset(&a, 0, sizeof a);
-    a.sin_family = AF_INET;
-    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    socklen_t alen = sizeof a;
-    if (bind(fd, (const struct sockaddr *)&a, sizeof a) != 0 || getsockname(fd, (struct sockaddr *)&a, &alen) != 0 ||
-        fcntl(fd, F_SETFL, fcntl(fd, F_GETFL) | O_NONBLOCK) != 0) {
-        (void)close(fd);
-        return -1;
-    }
     pthread_mutex_lock(&self->mutex);
     self->truth_plant = plant;
     self->truth_fd = fd;
     pthread_mutex_unlock(&self->mutex);
-    return (int32_t)ntohs(a.sin_port);
+    return (int32_t)port;
 }
 
 int32_t sg_sim_pump_set_priority(sg_sim_pump_t *self, int32_t priority)

@@ -215,6 +215,9 @@ typedef struct sg_proto_decoder {
 /// Clears the buffer and all counters.
 void sg_proto_decoder_init(sg_proto_decoder_t *self);
 
+/// Drops a partially received frame (a link that was cut and reconnected) and keeps the counters.
+void sg_proto_decoder_resync(sg_proto_decoder_t *self);
+
 /// Consumes bytes from data until one frame is complete (SG_PROTO_FRAME, or SG_PROTO_REFUSED for an intact
 /// frame that is not acceptable) or all len bytes are used (SG_PROTO_NONE). *consumed receives the number
 /// of bytes used; call again with the rest. Frames with a bad CRC, bad COBS or beyond the size limit are
