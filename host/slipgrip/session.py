@@ -29,7 +29,7 @@ from slipgrip.estimation import estimate_friction, estimate_radius
 OPEN_LOOP, NO_COMMAND, LINK_DOWN = FLAGS["open_loop"], FLAGS["no_command"], FLAGS["link_down"]
 
 
-def _ft_reason(flags: int) -> str:
+def ft_reason(flags: int) -> str:
     """Which box and why, from the servo's supervisor flags."""
     out = []
     for k in (1, 2):
@@ -307,7 +307,7 @@ class Gripper:
             stale = (ticks["flags"] & OPEN_LOOP) != 0
             for k in np.flatnonzero(np.diff(np.concatenate([[self._ft_stale], stale]).astype(int))):
                 self._event("fallback" if stale[k] else "info", f"F/T data stale: open-loop voltage for "
-                            f"{ticks['f_d'][k]:.2f} N ({_ft_reason(int(ticks['flags'][k]))})" if stale[k] else
+                            f"{ticks['f_d'][k]:.2f} N ({ft_reason(int(ticks['flags'][k]))})" if stale[k] else
                             "F/T data fresh again: closed loop")
             self._ft_stale = bool(stale[-1])
             down = (ticks["flags"] & LINK_DOWN) != 0
@@ -350,12 +350,12 @@ class Gripper:
         if r is None:
             return
         now = r.time
+        valid = all(p[-1].valid for p in self._pending if p)  # each finger's newest window used ≥ 2 chips
         if self._controller is not None and self.mode != "hold":
             stale_ft = bool(r.flags & OPEN_LOOP)
             stale_v = [k + 1 for k in (0, 1) if r.flags & FLAGS[f"vel{k + 1}_stale"]]
-            invalid = any(not w.valid for p in self._pending for w in p[-1:])
-            if stale_ft or stale_v or invalid:
-                why = f"F/T data stale ({_ft_reason(r.flags)})" if stale_ft else (
+            if stale_ft or stale_v or not valid:
+                why = f"F/T data stale ({ft_reason(r.flags)})" if stale_ft else (
                     f"velocity data stale (finger {', '.join(map(str, stale_v))}: no window for "
                     f"{self.config.velocity_max_age * 1e3:.0f} ms)" if stale_v
                     else "a velocity sensor has fewer than two valid chips")
@@ -363,13 +363,12 @@ class Gripper:
                 self._start_hold(max(self.f_d, self.config.f_min))
         if not (self._pending[0] and self._pending[1]):
             return
-        v, dt, valid = [], [], True
+        v, dt = [], []
         for k in (0, 1):
             ws = self._pending[k]
             d = sum(w.dt for w in ws)
             v.append(sum(w.v * w.dt for w in ws) / d if d > 0 else ws[-1].v)
             dt.append(d)
-            valid &= ws[-1].valid
             self._pending[k] = []
         self.pairs += 1
         v_bar = average_in_middle(v[0], v[1])

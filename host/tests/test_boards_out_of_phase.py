@@ -4,8 +4,8 @@ window of either board, with a fixed 1/120 s, integrates the distance twice and 
 10 mm (the bug this guards against); here the plant's truth decides."""
 import dataclasses
 
-import numpy as np
 import pytest
+from conftest import window_gap
 
 from slipgrip.control.runtime import LockstepRuntime
 from slipgrip.control.servo import ServoConfig
@@ -23,22 +23,15 @@ def test_slide_with_boards_out_of_phase_steps_once_per_pair(seed):
     g.state.contact = ContactEstimate(0.50, 0.0046)
     g.lift(0.05, 1.0)
     # the boards really are out of phase: windows of the two fingers arrive apart
-    arrivals = [set(), set()]
-    for _ in range(60):
-        g.run(0.004)
-        snap = g.servo.snapshot()
-        for k in (0, 1):
-            arrivals[k].add(snap.window_arrival_us[k] * 1e-6)
-    a, b = np.array(sorted(arrivals[0])[1:-1]), np.array(sorted(arrivals[1])[1:-1])
-    gap = np.min(np.abs(a[:, None] - b[None, :]), axis=1)
-    assert np.median(gap) >= 0.001, gap  # at least a millisecond apart (one 500 Hz tick is 2 ms)
+    gap = window_gap(g)
+    assert gap >= 0.001, gap  # at least a millisecond apart (one 500 Hz tick is 2 ms)
     x0, pairs0, t0 = g.rt.plant.object_pose[0], g.pairs, g.rt.now()
     measured = g.slide(0.020, 2.0)
     slid = g.rt.plant.object_pose[0] - x0
     steps = g.pairs - pairs0
     windows = (g.rt.now() - t0) * 120.0
     print(f"seed {seed}: slid {slid * 1e3:.1f} mm (sensors {measured * 1e3:.1f} mm), {steps} controller steps in "
-          f"{windows:.0f} window periods, median gap {np.median(gap) * 1e3:.1f} ms")
+          f"{windows:.0f} window periods, median gap {gap * 1e3:.1f} ms")
     assert steps == pytest.approx(windows, rel=0.05)  # once per pair: 120 a second, not 240
     assert slid == pytest.approx(0.020, abs=0.005)    # the paper's slides end within a few mm
     assert measured == pytest.approx(slid, abs=0.003)

@@ -5,6 +5,7 @@ import time
 
 import numpy as np
 import pytest
+from conftest import window_gap
 
 from slipgrip._core import lib
 from slipgrip.devices import DeviceError, GripperDevice, SerialLink, VelSenseDevice, open_device
@@ -161,14 +162,7 @@ def test_gripper_session_in_real_time_against_the_virtual_plant():
             g.hold(0.5)
             assert abs(vp.plant.object_pose[0] - x0) < 0.002
             # the two boards run on their own crystals, their windows out of phase: sample when each arrived
-            arrivals = [set(), set()]
-            for _ in range(40):
-                g.run(0.004)
-                snap = g.servo.snapshot()
-                for k in (0, 1):
-                    arrivals[k].add(snap.window_arrival_us[k] * 1e-6)
-            a, b = np.array(sorted(arrivals[0])[1:-1]), np.array(sorted(arrivals[1])[1:-1])
-            gap = float(np.median(np.min(np.abs(a[:, None] - b[None, :]), axis=1)))
+            gap = window_gap(g, samples=40)
             pairs0, t0 = g.pairs, g.rt.now()
             measured = g.slide(0.015, 1.5)
             steps, periods = g.pairs - pairs0, (g.rt.now() - t0) * 120.0

@@ -209,7 +209,7 @@ def _step_on_devices(g, trace: list, t0: float) -> str:
     """One trial in real time on a session `g` (the servo's C loop does the control): open 0.3 s, close at
     5 N until in contact for 0.4 s, then 25 N for 0.4 s; `trace` gets (t − t0, f_d, f_n, V) per tick.
     Returns why the trial failed ("" when it did not)."""
-    from slipgrip.session import OPEN_LOOP, _ft_reason
+    from slipgrip.session import OPEN_LOOP, ft_reason
 
     first = len(g.state.log)
     g.command_force(-2.0 * 3.9166)  # 2 V open first: every trial closes on the object afresh
@@ -228,7 +228,7 @@ def _step_on_devices(g, trace: list, t0: float) -> str:
     rows = g.state.log[first:]
     trace += [(t - t0, f_d, f_n, v) for t, _, f_d, f_n, v, *_ in rows if t - t0 >= 0.3]
     bad = [flags for flags in g.tick_flags[first:] if flags & OPEN_LOOP]
-    return f"F/T data stale or faulted during the trial ({_ft_reason(bad[0])})" if bad else ""
+    return f"F/T data stale or faulted during the trial ({ft_reason(bad[0])})" if bad else ""
 
 
 def run_devices(gripper_url: str, ft_urls: list[str], trials: int = 10, progress=None, log_dir=None,
