@@ -157,9 +157,21 @@ LOOP_JITTER_P99_US = 100.0
 
 
 def _busy_core():
-    """A process that keeps one core busy (the loaded figure): a plain spin, no extra package needed."""
+    """stress-ng keeping one core busy (the loaded figure; .ci/run installs it, Debian package stress-ng)."""
+    import shutil
     import subprocess
-    return subprocess.Popen([sys.executable, "-c", "while True: pass"])
+    if shutil.which("stress-ng") is None:
+        raise RuntimeError("the loaded jitter figure needs stress-ng (apt-get install stress-ng)")
+    # its own process group: stress-ng's worker is a child, stopped with it by _stop_busy
+    return subprocess.Popen(["stress-ng", "--cpu", "1", "--quiet"], stdout=subprocess.DEVNULL,
+                            start_new_session=True)
+
+
+def _stop_busy(proc) -> None:
+    import os
+    import signal
+    os.killpg(proc.pid, signal.SIGTERM)
+    proc.wait()
 
 
 def loop_jitter(seconds: float = 4.0, runs: int = 3) -> tuple[dict[str, float], list[str], bool]:
@@ -193,8 +205,7 @@ def loop_jitter(seconds: float = 4.0, runs: int = 3) -> tuple[dict[str, float], 
                     worst = max(worst, float(err.max()))
             finally:
                 if busy is not None:
-                    busy.kill()
-                    busy.wait()
+                    _stop_busy(busy)
             p99 = statistics.median(p99s)
             out[f"loop.jitter_p50_us_{label}"] = statistics.median(p50s)
             out[f"loop.jitter_p99_us_{label}"] = p99
