@@ -22,7 +22,7 @@ endif()
 
 # Simulation models (host only, never in firmware).
 set(SG_HOST_SIM_MODULES sim_paw3205 plant_friction plant_object sim_netft sim_board sim_motor sim_gripper sim_velsense
-    plant_gripper servo servo_lockstep)
+    plant_gripper slip servo servo_lockstep)
 list(TRANSFORM SG_HOST_SIM_MODULES PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/)
 list(TRANSFORM SG_HOST_SIM_MODULES APPEND .c)
 add_library(sg_host_sim STATIC ${SG_HOST_SIM_MODULES})

@@ -51,3 +51,17 @@ def validate(cfg: Any) -> None:
     if bad:
         raise ValueError(f"{type(cfg).__name__}: " + "; ".join(bad))
 
+
+
+def c_config(cfg: Any, ctype: str):
+    """The C struct `ctype` (slip.h) holding the dataclass `cfg`'s fields, by name."""
+    from slipgrip._core import ffi
+
+    return ffi.new(f"{ctype} *", {f.name: float(getattr(cfg, f.name)) for f in dataclasses.fields(cfg)})
+
+
+def c_contact(contact: Any):
+    """sg_contact_t of a ContactEstimate (μ̄_c, r̄ in m)."""
+    from slipgrip._core import ffi
+
+    return ffi.new("sg_contact_t *", {"mu_c": float(contact.mu_c), "r": float(contact.r)})[0]

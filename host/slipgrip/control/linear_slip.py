@@ -17,10 +17,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
-
-from slipgrip.control._fields import decay_factor, nonnegative, positive, validate
-from slipgrip.control.slip_avoidance import ContactEstimate
+from slipgrip._core import ffi, lib
+from slipgrip.control._fields import c_config, c_contact, decay_factor, nonnegative, positive, validate
+from slipgrip.control.slip_avoidance import ContactEstimate, triples
 from slipgrip.control.trajectory import Trapezoid
 
 
@@ -49,7 +48,8 @@ class LinearSlipConfig:
 
 class LinearSlip:
     """step(f̄, v̄, dt) → (f_d in N, ≤ config.max_force; done). f̄ = (f_x, f_y, τ), v̄ = (v_x, v_y, ω) in {M};
-    dt in s."""
+    dt in s. The step is slip.c's (`c`, an sg_linear_slip_t), the one the servo runs; t (s), p (m), f_s (N)
+    and done read its state."""
 
     def __init__(self, distance: float, duration: float, contact: ContactEstimate, f_start: float,
                  config: LinearSlipConfig | None = None) -> None:
@@ -60,42 +60,17 @@ class LinearSlip:
         self.trajectory = Trapezoid(distance, duration)
         self.contact = contact
         self.config = config or LinearSlipConfig()
-        self.t = 0.0
-        self.p = 0.0
-        self.f_s = f_start
-        self._integral = 0.0
-        self._v_prev = 0.0
-        self._still_since: float | None = None
-        self.done = False
+        self.c = ffi.new("sg_linear_slip_t *")
+        lib.sg_linear_slip_init(self.c, c_config(self.config, "sg_linear_slip_config_t"), c_contact(contact),
+                                float(distance), float(duration), float(f_start))
+
+    t = property(lambda self: float(self.c.t), doc="s since the start")
+    p = property(lambda self: float(self.c.p), doc="m slid, as the velocity sensors measure it")
+    f_s = property(lambda self: float(self.c.f_s), doc="N, the holding-force estimate")
+    done = property(lambda self: bool(self.c.done))
 
     def step(self, f_bar, v_bar, dt: float) -> tuple[float, bool]:
-        k = self.config
-        f = np.asarray(f_bar, dtype=float)
-        v = np.asarray(v_bar, dtype=float)
         if not (dt > 0 and math.isfinite(dt)):
             raise ValueError(f"dt must be > 0 s, got {dt}")
-        if f.shape != (3,) or v.shape != (3,) or not (np.all(np.isfinite(f)) and np.all(np.isfinite(v))):
-            raise ValueError("f_bar and v_bar must be finite (3,) triples")
-        self.t += dt
-        v_t = math.hypot(v[0], v[1])
-        self.p += v_t * dt
-        p_d, v_d, _ = self.trajectory(self.t)
-        v_c = v_d + k.k_p_v * (p_d - self.p)
-        dv = (v_t - self._v_prev) / dt
-        self._v_prev = v_t
-        if dv < 0.1:
-            self.f_s = k.alpha * self.f_s + (1 - k.alpha) * math.hypot(f[0], f[1]) / self.contact.mu_c
-        e = v_c - v_t
-        bound = k.integral_limit / k.k_i_l
-        self._integral = min(max(self._integral + e * dt, -bound), bound)
-        f_nc = self.f_s - k.k_p_l * self.f_s * e - k.k_i_l * self._integral + k.k_d_l * self.f_s * dv
-        distance = self.trajectory.distance
-        reached = self.p >= distance - k.tolerance
-        over_time = self.t >= self.trajectory.duration
-        if over_time and v_t < k.still_speed:
-            self._still_since = self.t if self._still_since is None else self._still_since
-        else:
-            self._still_since = None
-        gave_up = self._still_since is not None and self.t - self._still_since >= k.settle_time - 1e-9
-        self.done = reached or (over_time and self.p > distance) or gave_up
-        return min(max(f_nc, k.f_n_min), k.max_force), self.done
+        f, v = triples(f_bar, v_bar)
+        return float(lib.sg_linear_slip_step(self.c, f, v, dt)), self.done

@@ -14,19 +14,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
-
-from slipgrip.control._fields import decay_factor, nonnegative, positive, validate
-from slipgrip.control.slip_avoidance import ContactEstimate
+from slipgrip._core import ffi, lib
+from slipgrip.control._fields import c_config, c_contact, decay_factor, nonnegative, positive, validate
+from slipgrip.control.slip_avoidance import ContactEstimate, triples
 from slipgrip.control.trajectory import Trapezoid
-
-
-def _triples(f_bar, v_bar) -> tuple[np.ndarray, np.ndarray]:
-    f = np.asarray(f_bar, dtype=float)
-    v = np.asarray(v_bar, dtype=float)
-    if f.shape != (3,) or v.shape != (3,) or not (np.all(np.isfinite(f)) and np.all(np.isfinite(v))):
-        raise ValueError("f_bar and v_bar must be finite (3,) triples")
-    return f, v
 
 
 @dataclass(frozen=True)
@@ -58,7 +49,8 @@ class RotationalSlipConfig:
 
 class RotationalSlip:
     """step(f̄, v̄, dt) → (f_d in N, ≤ config.max_force; done); angle in rad (> 0), duration in s; f_start (N)
-    starts f_d, clamped to max_force."""
+    starts f_d, clamped to max_force. The step is slip.c's (`c`, an sg_rotational_slip_t), the one the servo
+    runs; t (s), theta (rad), f_tau, f_d (N) and done read its state."""
 
     def __init__(self, angle: float, duration: float, contact: ContactEstimate, f_start: float,
                  config: RotationalSlipConfig | None = None) -> None:
@@ -69,57 +61,21 @@ class RotationalSlip:
         self.trajectory = Trapezoid(angle, duration)
         self.contact = contact
         self.config = config or RotationalSlipConfig()
-        self.t = self.theta = self._integral = self._w_prev = self._dw = self._w_f = 0.0
-        self.f_tau = f_start
-        self.f_t_hold: float | None = None
-        self._still_since: float | None = None
-        self.f_d = min(f_start, self.config.max_force)
-        self.done = False
+        self.c = ffi.new("sg_rotational_slip_t *")
+        lib.sg_rotational_slip_init(self.c, c_config(self.config, "sg_rotational_slip_config_t"),
+                                    c_contact(contact), float(angle), float(duration), float(f_start))
+
+    t = property(lambda self: float(self.c.t), doc="s since the start")
+    theta = property(lambda self: float(self.c.theta), doc="rad turned, as the velocity sensors measure it")
+    f_tau = property(lambda self: float(self.c.f_tau), doc="N, the torque-holding force estimate")
+    f_d = property(lambda self: float(self.c.f_d), doc="N, the last output")
+    done = property(lambda self: bool(self.c.done))
 
     def step(self, f_bar, v_bar, dt: float) -> tuple[float, bool]:
-        k, c = self.config, self.contact
-        f, v = _triples(f_bar, v_bar)
         if not (dt > 0 and math.isfinite(dt)):
             raise ValueError(f"dt must be > 0 s, got {dt}")
-        self.t += dt
-        w_a = abs(v[2])
-        self.theta += w_a * dt
-        th_d, w_d, _ = self.trajectory(self.t)
-        w_c = w_d + k.k_p_w * (th_d - self.theta)
-        # The backward difference of a 120 Hz velocity with a few counts per window is mostly quantisation
-        # noise, and k_D,τ f_τ turns it into swings of tens of N: it is low-passed.
-        dw_raw = (w_a - self._w_prev) / dt
-        self._w_prev = w_a
-        fc = k.derivative_cutoff_hz
-        beta = 0.0 if fc <= 0 else math.exp(-2 * math.pi * fc * dt)
-        self._dw = dw = beta * self._dw + (1 - beta) * dw_raw
-        self._w_f = beta * self._w_f + (1 - beta) * w_a  # "still moving" must outlast one stick phase
-        f_t, tau = math.hypot(f[0], f[1]), abs(f[2])
-        if self.f_t_hold is None:
-            self.f_t_hold = f_t
-        if abs(dw) < 0.1:
-            norm = math.sqrt(f_t * f_t + (tau / c.r) ** 2)
-            gamma_tau = (tau / c.r + k.eps) / (norm + k.eps)
-            self.f_tau = k.alpha * self.f_tau + (1 - k.alpha) * tau / (c.mu_c * c.r * gamma_tau)
-        e = w_c - w_a
-        bound = k.integral_limit / k.k_i_tau
-        self._integral = min(max(self._integral + e * dt, -bound), bound)
-        f_nc = self.f_tau - k.k_p_tau * self.f_tau * e - k.k_i_tau * self._integral + k.k_d_tau * self.f_tau * dw
-        angle = self.trajectory.distance
-        over_time = self.t >= self.trajectory.duration
-        if over_time and self._w_f < k.still_speed:
-            self._still_since = self.t if self._still_since is None else self._still_since
-        else:
-            self._still_since = None
-        # give up short of the target only after standing still for settle_time: in stick-slip the object
-        # is still between steps, and the force loop needs about its settling time to let it go again
-        gave_up = self._still_since is not None and self.t - self._still_since >= k.settle_time - 1e-9
-        self.done = self.theta >= angle - k.tolerance or (over_time and self.theta > angle) or gave_up
-        # f̄_t collapses while the object stick-slips (it is falling, not loaded), so the linear slip limit uses
-        # the tangential load it was held against when the rotation started, if that is larger.
-        f_d = max(f_nc, max(f_t, self.f_t_hold) / c.mu_c, k.f_n_min)
-        self.f_d = min(f_d if f_d > self.f_d else k.decay * self.f_d + (1 - k.decay) * f_d, k.max_force)
-        return self.f_d, self.done
+        f, v = triples(f_bar, v_bar)
+        return float(lib.sg_rotational_slip_step(self.c, f, v, dt)), self.done
 
 
 @dataclass(frozen=True)
@@ -140,19 +96,16 @@ class HingeConfig:
 class Hinge:
     """step(f̄, v̄) → f_d = max(γ_h f̄_t/μ̄_c + k_P,h v̄_t, f_n,min): just enough force against linear slip;
     the object may turn. Decreases pass through slip-avoidance's exponential decay (config.alpha); f_d (N,
-    `initial` too) is clamped to config.max_force."""
+    `initial` too) is clamped to config.max_force. The step is slip.c's (`c`, an sg_hinge_t)."""
 
     def __init__(self, contact: ContactEstimate, config: HingeConfig | None = None, initial: float = 0.0) -> None:
         self.contact = contact
         self.config = config or HingeConfig()
-        self.f_d = min(float(initial), self.config.max_force)
+        self.c = ffi.new("sg_hinge_t *")
+        lib.sg_hinge_init(self.c, c_config(self.config, "sg_hinge_config_t"), c_contact(contact), float(initial))
+
+    f_d = property(lambda self: float(self.c.f_d), doc="N, the last output")
 
     def step(self, f_bar, v_bar) -> float:
-        f, v = _triples(f_bar, v_bar)
-        k = self.config
-        f_c = max(k.gamma_h * math.hypot(f[0], f[1]) / self.contact.mu_c + k.k_p_h * math.hypot(v[0], v[1]),
-                  k.f_n_min)
-        # The paper's grasp loop was near-perfect; ours undershoots a large step down (the fingers let go
-        # and the object drops before the force recovers), so decreases decay as in slip-avoidance.
-        self.f_d = min(f_c if f_c > self.f_d else k.alpha * self.f_d + (1 - k.alpha) * f_c, k.max_force)
-        return self.f_d
+        f, v = triples(f_bar, v_bar)
+        return float(lib.sg_hinge_step(self.c, f, v))

@@ -17,7 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from slipgrip.control._fields import decay_factor, nonnegative, positive, validate
+from slipgrip._core import ffi, lib
+from slipgrip.control._fields import c_config, c_contact, decay_factor, nonnegative, positive, validate
 
 
 @dataclass(frozen=True)
@@ -52,34 +53,36 @@ class SlipAvoidanceConfig:
 
 class SlipAvoidance:
     """step(f̄, v̄) → desired grasp force f_d (N, ≤ config.max_force), at the velocity-sensor rate (~120 Hz);
-    `initial` (N) is clamped to max_force too."""
+    `initial` (N) is clamped to max_force too. The step is slip.c's (`c`, an sg_avoid_t), the one the servo
+    runs."""
 
     def __init__(self, contact: ContactEstimate, config: SlipAvoidanceConfig | None = None,
                  initial: float | None = None) -> None:
         self.contact = contact
         self.config = config or SlipAvoidanceConfig()
-        f_d = self.config.gamma_s * self.config.f_n_s_min if initial is None else float(initial)
-        self.f_d = min(f_d, self.config.max_force)
+        self.c = ffi.new("sg_avoid_t *")
+        lib.sg_avoid_init(self.c, c_config(self.config, "sg_avoid_config_t"), c_contact(contact),
+                          math.nan if initial is None else float(initial))
+
+    @property
+    def f_d(self) -> float:
+        """The last output, N."""
+        return float(self.c.f_d)
 
     def demand(self, f_bar, v_bar) -> float:
         """f_n,c for the average wrench f̄ = (f_x, f_y, τ) (N, N·m) and slip v̄ = (v_x, v_y, ω) in {M}."""
-        c, k = self.contact, self.config
-        f = np.asarray(f_bar, dtype=float)
-        v = np.asarray(v_bar, dtype=float)
-        if f.shape != (3,) or v.shape != (3,) or not (np.all(np.isfinite(f)) and np.all(np.isfinite(v))):
-            raise ValueError(f"f_bar and v_bar must be finite (3,) triples, got {f!r} and {v!r}")
-        f_t = math.hypot(f[0], f[1])
-        tau = abs(f[2])
-        norm = math.sqrt(f_t * f_t + (tau / c.r) ** 2)
-        gamma_t = (f_t + k.eps) / (norm + k.eps)
-        gamma_tau = (tau / c.r + k.eps) / (norm + k.eps)
-        f_nt = f_t / (c.mu_c * gamma_t)
-        f_ntau = tau / (c.mu_c * c.r * gamma_tau)
-        slip = math.sqrt(v[0] ** 2 + v[1] ** 2 + (c.r * v[2]) ** 2)
-        return k.gamma_s * max(f_nt, f_ntau, k.f_n_s_min) + k.k_p_s * slip
+        f, v = triples(f_bar, v_bar)
+        return float(lib.sg_avoid_demand(self.c, f, v))
 
     def step(self, f_bar, v_bar) -> float:
-        f_nc = self.demand(f_bar, v_bar)
-        a = self.config.alpha_s
-        self.f_d = min(f_nc if f_nc > self.f_d else a * self.f_d + (1 - a) * f_nc, self.config.max_force)
-        return self.f_d
+        f, v = triples(f_bar, v_bar)
+        return float(lib.sg_avoid_step(self.c, f, v))
+
+
+def triples(f_bar, v_bar) -> tuple[list[float], list[float]]:
+    """f̄ and v̄ as two finite planar triples (lists of 3 floats for the C steps); ValueError otherwise."""
+    f = np.asarray(f_bar, dtype=float)
+    v = np.asarray(v_bar, dtype=float)
+    if f.shape != (3,) or v.shape != (3,) or not (np.all(np.isfinite(f)) and np.all(np.isfinite(v))):
+        raise ValueError(f"f_bar and v_bar must be finite (3,) triples, got {f!r} and {v!r}")
+    return f.tolist(), v.tolist()

@@ -55,16 +55,10 @@ class Trapezoid:
         return self.distance / (self.duration * (1 - self.ramp))
 
     def __call__(self, t: float) -> tuple[float, float, float]:
-        T, d, ta = self.duration, self.distance, self.ramp * self.duration
-        vmax = self.peak_velocity
-        acc = vmax / ta
-        if t <= 0:
-            return 0.0, 0.0, 0.0
-        if t >= T:
-            return d, 0.0, 0.0
-        if t < ta:
-            return 0.5 * acc * t * t, acc * t, acc
-        if t <= T - ta:
-            return 0.5 * acc * ta * ta + vmax * (t - ta), vmax, 0.0
-        r = T - t
-        return d - 0.5 * acc * r * r, acc * r, -acc
+        """(position, velocity, acceleration) at time t (clamped to the ends outside [0, duration]): slip.c's
+        sg_trapezoid_at, the profile the slip controllers follow in the servo."""
+        from slipgrip._core import ffi, lib
+
+        out = ffi.new("double[3]")
+        lib.sg_trapezoid_at(ffi.new("sg_trapezoid_t *", (self.distance, self.duration, self.ramp)), t, out)
+        return out[0], out[1], out[2]

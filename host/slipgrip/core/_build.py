@@ -16,7 +16,7 @@ HEADERS = ["common.h", "force_pi.h", "setpoint.h", "foc.h", "encoder.h", "velsen
            "crc.h", "proto.h", "params.h", "device.h", "gripper_app.h", "paw3205.h", "velsense_app.h"]
 CSRC = ROOT / "host" / "csrc"
 # host-only C (never in firmware): benchmark loops and the simulated boards
-HOST_MODULES = ["sg_bench", "sim_board", "sim_motor", "sim_gripper", "sim_paw3205", "sim_velsense", "sim_netft",
+HOST_MODULES = ["sg_bench", "slip", "sim_board", "sim_motor", "sim_gripper", "sim_paw3205", "sim_velsense", "sim_netft",
                 "sim_pump", "plant_friction", "plant_object", "plant_gripper", "servo", "servo_lockstep"]
 HOST_HEADERS = [CSRC / f"{m}.h" for m in HOST_MODULES]
 WARNINGS = ["-Wall", "-Wextra", "-Werror", "-Wdouble-promotion", "-Wconversion", "-Wshadow"]
