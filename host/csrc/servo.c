@@ -204,6 +204,174 @@ sg_status_t sg_servo_set_sine(sg_servo_t *self, float amplitude, float frequency
     return SG_OK;
 }
 
+sg_status_t sg_servo_set_law(sg_servo_t *self, const sg_slip_law_t *law)
+{
+    if (self == NULL || law == NULL) { return SG_ERR_NULL; }
+    if (law->kind > SG_SLIP_HINGE) { return SG_ERR_RANGE; }
+    lock(self);
+    sg_slip_law_t *l = &self->law;
+    l->kind = law->kind;
+    l->hold = law->hold;
+    l->linear = law->linear;
+    l->rotate = law->rotate;
+    l->hinge = law->hinge;
+    l->f_min = law->f_min;
+    l->idle_since_us = self->now_us;
+    const double f_d = sg_slip_law_f_d(l);
+    if (self->mode == SG_SERVO_FORCE && isfinite(f_d)) { self->f_d_request = (float)f_d; }
+    unlock(self);
+    return SG_OK;
+}
+
+void sg_servo_get_law(sg_servo_t *self, sg_slip_law_t *out)
+{
+    if (self == NULL || out == NULL) { return; }
+    lock(self);
+    *out = self->law;
+    unlock(self);
+}
+
+static const uint32_t VEL_STALE[SG_SERVO_BOXES] = {SG_SUP_VEL1_STALE, SG_SUP_VEL2_STALE};
+static const uint64_t IDLE_HOLD_US = 10000u;  // a hold with no finger's velocity steps this often
+
+/// The law becomes a hold from f_d (N), the event recorded.
+static void law_to_hold(sg_servo_t *self, uint8_t event, uint8_t fingers, double f_d, uint64_t now_us)
+{
+    sg_slip_law_t *l = &self->law;
+    l->event = event;
+    l->event_from = l->kind;
+    l->event_finger = fingers;
+    l->event_us = now_us;
+    l->event_flags = self->flags;
+    sg_avoid_init(&l->hold, &l->hold.cfg, l->hold.contact, f_d);
+    l->event_f_d = l->hold.f_d;
+    l->events++;
+    l->kind = SG_SLIP_HOLD;
+    l->idle_since_us = now_us;
+    if (self->mode == SG_SERVO_FORCE) { self->f_d_request = (float)l->hold.f_d; }
+}
+
+/// Any law but the hold falls back to one on no trustworthy F/T, a silent board or an invalid window.
+static void law_check(sg_servo_t *self, uint64_t now_us)
+{
+    sg_slip_law_t *l = &self->law;
+    if (l->kind == SG_SLIP_NONE || l->kind == SG_SLIP_HOLD) { return; }
+    uint8_t stale = 0, invalid = 0;
+    for (uint32_t k = 0; k < SG_SERVO_BOXES; k++) {
+        if (self->flags & VEL_STALE[k]) { stale |= (uint8_t)(1u << k); }
+        if (l->pending[k] > 0 && !l->pending_valid[k]) { invalid |= (uint8_t)(1u << k); }
+    }
+    const double f_d = fmax((double)self->f_d_request, l->f_min);
+    if (self->flags & SG_SUP_OPEN_LOOP) {
+        law_to_hold(self, SG_SLIP_EVENT_FT_STALE, 0, f_d, now_us);
+    } else if (stale) {
+        law_to_hold(self, SG_SLIP_EVENT_VEL_STALE, stale, f_d, now_us);
+    } else if (invalid) {
+        law_to_hold(self, SG_SLIP_EVENT_VEL_INVALID, invalid, f_d, now_us);
+    }
+}
+
+/// One step of the law on finger velocities v (in {S_k}) of the fingers in `fingers` (bit k), dt s.
+static void law_step(sg_servo_t *self, uint8_t fingers, const double v[SG_SERVO_BOXES][3], double dt,
+                     uint64_t now_us, uint64_t newest_us)
+{
+    sg_slip_law_t *l = &self->law;
+    double w[SG_SERVO_BOXES][3];
+    for (uint32_t k = 0; k < SG_SERVO_BOXES; k++) {  // (F_x, F_y, T_z), tare removed, as the tick records them
+        w[k][0] = (double)(self->box[k].wrench[0] - self->tare[k][0]);
+        w[k][1] = (double)(self->box[k].wrench[1] - self->tare[k][1]);
+        w[k][2] = (double)(self->box[k].wrench[5] - self->tare[k][5]);
+    }
+    // signed averages in {M}: {S2} is its mirror image, (a, b, c) → (a, −b, −c)
+    const double f[3] = {0.5 * (w[0][0] + w[1][0]), 0.5 * (w[0][1] - w[1][1]), 0.5 * (w[0][2] - w[1][2])};
+    double vm[3] = {0.0, 0.0, 0.0};
+    if (fingers == 3u) {
+        vm[0] = 0.5 * (v[0][0] + v[1][0]);
+        vm[1] = 0.5 * (v[0][1] - v[1][1]);
+        vm[2] = 0.5 * (v[0][2] - v[1][2]);
+    } else if (fingers == 1u) {
+        vm[0] = v[0][0], vm[1] = v[0][1], vm[2] = v[0][2];
+    } else if (fingers == 2u) {
+        vm[0] = v[1][0], vm[1] = -v[1][1], vm[2] = -v[1][2];
+    }
+    double f_d = NAN;
+    switch (l->kind) {
+    case SG_SLIP_HOLD: f_d = sg_avoid_step(&l->hold, f, vm); break;
+    case SG_SLIP_LINEAR: f_d = sg_linear_slip_step(&l->linear, f, vm, dt); break;
+    case SG_SLIP_ROTATE: f_d = sg_rotational_slip_step(&l->rotate, f, vm, dt); break;
+    case SG_SLIP_HINGE: f_d = sg_hinge_step(&l->hinge, f, vm); break;
+    default: return;
+    }
+    l->steps++;
+    if (fingers == 3u) { l->pairs++; }
+    l->step_us = now_us;
+    l->step_window_us = newest_us;
+    if (self->mode == SG_SERVO_FORCE && isfinite(f_d)) { self->f_d_request = (float)f_d; }
+    if ((l->kind == SG_SLIP_LINEAR && l->linear.done) || (l->kind == SG_SLIP_ROTATE && l->rotate.done)) {
+        law_to_hold(self, SG_SLIP_EVENT_DONE, 0, f_d, now_us);
+    }
+}
+
+/// Steps the law when each finger that gives velocity has sent a window since the last step (the same
+/// pairing for every law, so windows never pile up).
+static void law_try_step(sg_servo_t *self, uint64_t now_us)
+{
+    sg_slip_law_t *l = &self->law;
+    law_check(self, now_us);
+    uint8_t out = 0;
+    for (uint32_t k = 0; k < SG_SERVO_BOXES; k++) {
+        if ((self->flags & VEL_STALE[k]) || (l->pending[k] > 0 && !l->pending_valid[k])) { out |= (uint8_t)(1u << k); }
+        if (!(out & (1u << k)) && l->pending[k] == 0) { return; }  // a working finger's window is still to come
+    }
+    const uint8_t fingers = (uint8_t)(~out & 3u);
+    double v[SG_SERVO_BOXES][3] = {{0.0}}, dt = 0.0;
+    uint64_t newest = 0;
+    for (uint32_t k = 0; k < SG_SERVO_BOXES; k++) {
+        if (!(fingers & (1u << k))) { continue; }
+        const double d = l->pending_dt[k];
+        for (int a = 0; a < 3; a++) {
+            v[k][a] = d > 0.0 ? l->pending_vdt[k][a] / d : (double)self->last_window[k].v[a];
+        }
+        dt += fingers == 3u ? 0.5 * d : d;
+        if (l->pending_arrival[k] > newest) { newest = l->pending_arrival[k]; }
+    }
+    memset(l->pending_vdt, 0, sizeof l->pending_vdt);  // what a finger that gives no velocity sent is not used
+    memset(l->pending_dt, 0, sizeof l->pending_dt);
+    memset(l->pending, 0, sizeof l->pending);
+    // only a hold goes on with one finger, or with none (no slip term: the load term still holds the object)
+    if (fingers != 3u && l->kind != SG_SLIP_HOLD) { return; }
+    l->idle_since_us = now_us;
+    law_step(self, fingers, v, dt, now_us, newest);
+}
+
+/// A velocity window of finger k arrived: wait for its pair, or step.
+static void law_on_window(sg_servo_t *self, uint32_t k, const sg_servo_window_t *w)
+{
+    sg_slip_law_t *l = &self->law;
+    for (int a = 0; a < 3; a++) { l->pending_vdt[k][a] += (double)w->v[a] * (double)w->dt; }
+    l->pending_dt[k] += (double)w->dt;
+    l->pending[k]++;
+    l->pending_valid[k] = (uint8_t)(w->used_mask != 0u);
+    l->pending_arrival[k] = w->arrival_us;
+    law_try_step(self, w->arrival_us);
+}
+
+/// Every tick, after the supervisor: fallbacks on its flags, a pair completed by a board going silent, and
+/// a hold with no finger's velocity stepped every 10 ms.
+static void law_on_tick(sg_servo_t *self, uint64_t now_us)
+{
+    sg_slip_law_t *l = &self->law;
+    if (l->kind == SG_SLIP_NONE) { return; }
+    law_check(self, now_us);
+    if (l->pending[0] > 0 || l->pending[1] > 0) { law_try_step(self, now_us); }
+    const uint32_t both = SG_SUP_VEL1_STALE | SG_SUP_VEL2_STALE;
+    if (l->kind == SG_SLIP_HOLD && (self->flags & both) == both && now_us - l->idle_since_us >= IDLE_HOLD_US) {
+        const double none[SG_SERVO_BOXES][3] = {{0.0}};
+        l->idle_since_us = now_us;
+        law_step(self, 0u, none, 0.0, now_us, 0u);
+    }
+}
+
 sg_status_t sg_servo_set_tare(sg_servo_t *self, const float *tare)
 {
     if (self == NULL || tare == NULL) { return SG_ERR_NULL; }
@@ -256,6 +424,7 @@ static void on_frame(sg_servo_t *self, uint32_t link, const sg_proto_frame_t *fr
             r->item[r->head % SG_SERVO_WINDOW_RING] = w;
             r->head++;
         }
+        law_on_window(self, finger, &w);
         if (self->rt != NULL) { pthread_cond_broadcast(&self->rt->windows_cond); }
     } else if (link == SG_SERVO_GRIPPER && frame->id == SG_MSG_GRIPPER_TELEMETRY) {
         sg_msg_gripper_telemetry_t m;
@@ -463,6 +632,7 @@ static void tick_locked(sg_servo_t *self, uint64_t now_us, uint64_t deadline_us)
     self->flags = out.flags;
     self->f_n = f_n;
     self->voltage = voltage;
+    law_on_tick(self, now_us);
 
     sg_servo_tick_ring_t *r = &self->tick_ring;
     if (r->head - r->tail >= SG_SERVO_TICK_RING) {

@@ -22,6 +22,7 @@
 #include "sg/force_pi.h"
 #include "sg/proto.h"
 #include "sg/setpoint.h"
+#include "slip.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -258,6 +259,7 @@ typedef struct sg_servo {
     sg_servo_window_ring_t window_ring[SG_SERVO_BOXES];
     sg_servo_frame_ring_t frame_ring;
     sg_servo_tx_t tx[SG_SERVO_LINKS];
+    sg_slip_law_t law;               ///< the slip law stepped on the velocity windows (sg_servo_set_law)
     struct sg_servo_rt *rt;          ///< the real-time thread, NULL in lockstep
 } sg_servo_t;
 
@@ -279,6 +281,22 @@ sg_status_t sg_servo_set_target(sg_servo_t *self, uint8_t mode, float f_d);
 /// amplitude N, finite, ≥ 0 (0 switches it off); frequency Hz, finite, 0 < f < half the loop rate. Every
 /// sg_servo_set_target switches it off (set the target first). SG_ERR_NONFINITE / SG_ERR_RANGE refuse.
 sg_status_t sg_servo_set_sine(sg_servo_t *self, float amplitude, float frequency, uint64_t start_us);
+
+/// Makes `law` the slip law the servo steps: its kind, its controllers' state and f_min are copied (the
+/// counters, the last event and the windows waiting for their pair stay the servo's); in FORCE mode its
+/// f_d is the request at once. From then on, as each
+/// velocity window arrives (in the real-time thread: at once, however late the caller), once both fingers
+/// sent one since the last step — or one, in a hold, when the other finger's board is silent or its newest
+/// window used fewer than two chips — the law steps on the fingers' dt-weighted mean velocity and the
+/// newest F/T wrench, in {M}, with their mean dt; its f_d becomes the request while the mode is FORCE. A slide
+/// or rotation that is done, or any law but the hold whose F/T goes open loop or whose velocity goes stale
+/// or invalid, becomes a hold (slip-avoidance with law->hold.cfg from max(f_d, f_min); a done one from its
+/// last f_d) and the event is recorded. A hold with no finger giving velocity steps every 10 ms with no slip
+/// term. SG_ERR_RANGE for an unknown kind.
+sg_status_t sg_servo_set_law(sg_servo_t *self, const sg_slip_law_t *law);
+
+/// A consistent copy of the law, its counters and its last event.
+void sg_servo_get_law(sg_servo_t *self, sg_slip_law_t *out);
 
 /// Replaces the tare (12 values: finger 1 Fx..Tz, finger 2 Fx..Tz, N and N·m) subtracted from each wrench.
 sg_status_t sg_servo_set_tare(sg_servo_t *self, const float *tare);

@@ -14,7 +14,6 @@ import math
 from dataclasses import dataclass
 from typing import Callable
 
-import numpy as np
 
 from slipgrip.session import Gripper
 
@@ -195,12 +194,6 @@ def run_demo(session: Gripper | None = None, json_path=None, obj: str = DEMO_OBJ
         print("slipgrip demo — the paper's in-hand manipulation on the devices given\n")
     with session as g:
         result = run_sequence(g, report=lambda s: print(format_stage(s), flush=True))
-    # how late the slip controllers stepped after their windows, per mode (s): the host's share of the stops
-    late: dict[str, list[float]] = {}
-    for mode, lateness in g.step_late:
-        late.setdefault(mode, []).append(lateness)
-    result["step_late"] = {m: {"steps": len(v), "median": float(np.median(v)), "max": float(np.max(v))}
-                           for m, v in late.items()}
     t_start = g.state.log[0][0] if g.state.log else 0.0
     for e in g.state.events:
         if e.kind != "info":

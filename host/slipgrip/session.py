@@ -19,7 +19,8 @@ from typing import TypeVar
 
 import numpy as np
 
-from slipgrip.control.frames import MIRROR, average_in_middle, planar_wrench
+from slipgrip._core import ffi, lib
+from slipgrip.control.frames import average_in_middle, planar_wrench
 from slipgrip.control.linear_slip import LinearSlip, LinearSlipConfig
 from slipgrip.control.rotational_slip import Hinge, HingeConfig, RotationalSlip, RotationalSlipConfig
 from slipgrip.control.runtime import LockstepRuntime
@@ -124,7 +125,9 @@ class Gripper:
         self.state = Session()
         self.f_d = 0.0
         self.mode = "idle"
-        self._controller = None
+        self._law = ffi.new("sg_slip_law_t *")  # the servo's slip law as last read (_sync_law)
+        self._law_events = 0
+        self._active = None  # the LinearSlip / RotationalSlip the servo runs, whose state _sync_law copies back
         self._armed = False
         self._grasping = False
         self.readings: Readings | None = None
@@ -133,16 +136,11 @@ class Gripper:
         self._ft_stale = False
         self._link_down_since: float | None = None
         self._rearms = 0
-        self._pending: list[list] = [[], []]   # velocity windows per finger not yet given to a controller
         # estimate_contact collects here, per finger, one (arrival s, F/T wrench (6,), v (3,)) per velocity
         # window: the wrench is the mean over the ticks within that window's own span (arrival − dt, arrival],
         # so a host that takes several windows at once still gets one sample per window, each with its force
         self._window_rows: list[list] | None = None
         self._ft_ticks: list = []  # (tick times s (n,), wrenches (n, 2, 6)) absorbed while collecting
-        self.pairs = 0                          # controller steps (pairs of windows)
-        #: per controller step: its mode and how late it ran after the newest window it used arrived (s); the
-        #: real-time tests bound this by conftest.HOST_LATE
-        self.step_late: list[tuple[str, float]] = []
         # beside state.log, per tick: the supervisor's flags, the older box's record age (s, −1: never) and how
         # late the tick ran after its deadline (s)
         self.tick_flags: list[int] = []
@@ -240,7 +238,8 @@ class Gripper:
         try:
             if self._armed and self._grasping and self.config.on_exit == "hold":
                 f_safe = min(max(self.f_d, self.config.f_min), self.config.max_force)
-                self._controller, self.mode = None, "exit-hold"
+                self._set_law(lib.SG_SLIP_NONE)
+                self.mode = "exit-hold"
                 self._set_force(f_safe)
                 first = len(self.tick_flags)
                 self.run(0.1)  # settle at the safe force before the firmware's watchdog takes over
@@ -359,19 +358,23 @@ class Gripper:
                         self._event("dropped", f"grasp force {f_n[k]:.2f} N for {self.config.drop_time} s: the "
                                                f"object left the grasp")
                         self._grasping = False
-                        self._controller = None
+                        self._set_law(lib.SG_SLIP_NONE)
                         self.mode = "lost"
                         break
                 else:
                     self._low_since = None
 
+    @property
+    def pairs(self) -> int:
+        """Slip-law steps on a window of each finger, as the servo counted them."""
+        return int(self._law.pairs)
+
     def _control(self) -> None:
-        """Velocity windows in pairs (one per finger, each with its board's dt) → the active slip controller;
-        the supervisor's fallbacks on stale or invalid data."""
+        """Velocity windows into the log, the recording and the estimation; then the servo's slip law read back
+        (the servo steps it in C on each pair of windows, slip.h): its force, its mode, its fallbacks."""
         for k in (0, 1):
             got = self.servo.windows(k)
             if got:
-                self._pending[k].extend(got)
                 self.windows[k].extend(got)
                 if self._window_rows is not None:
                     self._collect_windows(k, got)
@@ -379,56 +382,56 @@ class Gripper:
                     for w in got:
                         self.recorder.write(f"/velocity{k + 1}", w.arrival, v=w.v, dt=w.dt, board_time=w.board_time,
                                             used_mask=w.used_mask)
-        r = self.readings
-        if r is None:
-            return
-        valid = all(p[-1].valid for p in self._pending if p)  # each finger's newest window used ≥ 2 chips
-        if self._controller is not None and self.mode != "hold":
-            stale_ft = bool(r.flags & OPEN_LOOP)
-            stale_v = [k + 1 for k in (0, 1) if r.flags & FLAGS[f"vel{k + 1}_stale"]]
-            if stale_ft or stale_v or not valid:
-                why = f"F/T data stale ({ft_reason(r.flags)})" if stale_ft else (
-                    f"velocity data stale (finger {', '.join(map(str, stale_v))}: no window for "
-                    f"{self.config.velocity_max_age * 1e3:.0f} ms)" if stale_v
-                    else "a velocity sensor has fewer than two valid chips")
-                self._event("fallback", f"{self.mode} → hold at {max(self.f_d, self.config.f_min):.2f} N: {why}")
-                self._start_hold(max(self.f_d, self.config.f_min))
-        # a finger gives no velocity now when its board is silent (stale) or its newest window is not valid;
-        # one that works but has not sent its window of this pair yet is waited for
-        out = [bool(r.flags & FLAGS[f"vel{k + 1}_stale"]) or bool(self._pending[k] and not self._pending[k][-1].valid)
-               for k in (0, 1)]
-        if any(not out[k] and not self._pending[k] for k in (0, 1)):
-            return
-        fingers = tuple(k for k in (0, 1) if not out[k])
-        if fingers != (0, 1) and (self._controller is None or self.mode != "hold"):
-            # no controller to step (the fallback above made any slip controller a hold)
-            self._pending = [[], []]
-            return
-        # in the hold a finger that gives no velocity is not waited for: slip-avoidance goes on with the other
-        # finger's windows (a rigid object slips alike at both pads, so one finger's velocity in {M} stands for
-        # v̄), or with no slip term when neither gives one (the load term γ_s·f_t/μ_c still holds the object)
-        v, dt = [np.zeros(3), np.zeros(3)], [0.0, 0.0]
-        if fingers and self._controller is not None:
-            newest = max(self._pending[k][-1].arrival for k in fingers)
-            self.step_late.append((self.mode, self.rt.now() - newest))
-        for k in fingers:
-            ws = self._pending[k]
-            d = sum(w.dt for w in ws)
-            v[k] = sum(w.v * w.dt for w in ws) / d if d > 0 else ws[-1].v
-            dt[k] = d
-        self._pending = [[], []]  # what a finger that gives no velocity sent is not used
-        f_bar = average_in_middle(planar_wrench(r.ft[0]), planar_wrench(r.ft[1]))
-        if fingers == (0, 1):
-            self.pairs += 1
-            v_bar = average_in_middle(v[0], v[1])
-            step_dt = 0.5 * (dt[0] + dt[1])
-        else:  # one finger's velocity in {M} ({S2} is mirrored), or no slip term
-            v_bar = v[0] if fingers == (0,) else v[1] * MIRROR if fingers == (1,) else np.zeros(3)
-            step_dt = dt[fingers[0]] if fingers else self.POLL
-        if self._controller is not None:
-            # the slip laws may ask for more than the gripper gives (a corner load): each controller clamps its
-            # own f_d to max_force (built with the session's, see _limited)
-            self._set_force(self._controller(f_bar, v_bar, step_dt))
+        self._sync_law()
+
+    #: sg_slip_kind → the session's mode while the servo runs that law
+    LAW_MODES = {lib.SG_SLIP_HOLD: "hold", lib.SG_SLIP_LINEAR: "slide", lib.SG_SLIP_ROTATE: "rotate",
+                 lib.SG_SLIP_HINGE: "hinge"}
+
+    def _set_law(self, kind: int, ctrl=None) -> None:
+        """The servo steps `ctrl` (the slip controller of sg_slip_kind `kind`; its state is copied) from now on,
+        with the session's slip-avoidance as the hold it falls back to or ends in; SG_SLIP_NONE: no law, f_d
+        stays what _set_force sets."""
+        self._sync_law()  # what the previous law did up to now
+        law = ffi.new("sg_slip_law_t *")
+        law.kind = kind
+        if kind != lib.SG_SLIP_NONE:
+            hold = ctrl if kind == lib.SG_SLIP_HOLD else SlipAvoidance(self._need_contact(),
+                                                                       self._limited(SlipAvoidanceConfig))
+            law.hold = hold.c[0]
+            law.f_min = self.config.f_min
+            if kind == lib.SG_SLIP_LINEAR:
+                law.linear = ctrl.c[0]
+            elif kind == lib.SG_SLIP_ROTATE:
+                law.rotate = ctrl.c[0]
+            elif kind == lib.SG_SLIP_HINGE:
+                law.hinge = ctrl.c[0]
+        self.servo.set_law(law)
+        self._active = ctrl if kind in (lib.SG_SLIP_LINEAR, lib.SG_SLIP_ROTATE) else None
+        self._sync_law()
+
+    def _sync_law(self) -> None:
+        """Reads the servo's law: its f_d and mode, the active controller's state, and any fallback it made."""
+        law = self._law
+        self.servo.law(law)
+        if law.events != self._law_events:
+            self._law_events = law.events
+            if law.event != lib.SG_SLIP_EVENT_DONE:
+                self._event("fallback", f"{self.LAW_MODES.get(law.event_from, '?')} → hold at {law.event_f_d:.2f} "
+                                        f"N: {self._law_event_reason(law)}")
+        if self._active is not None:
+            self._active.c[0] = law.linear if isinstance(self._active, LinearSlip) else law.rotate
+        if law.kind != lib.SG_SLIP_NONE:
+            self.mode = self.LAW_MODES[law.kind]
+            self.f_d = float(lib.sg_slip_law_f_d(law))
+
+    def _law_event_reason(self, law) -> str:
+        if law.event == lib.SG_SLIP_EVENT_FT_STALE:
+            return f"F/T data stale ({ft_reason(int(law.event_flags))})"
+        if law.event == lib.SG_SLIP_EVENT_VEL_STALE:
+            fingers = ", ".join(str(k + 1) for k in (0, 1) if law.event_finger & (1 << k))
+            return f"velocity data stale (finger {fingers}: no window for {self.config.velocity_max_age * 1e3:.0f} ms)"
+        return "a velocity sensor has fewer than two valid chips"
 
     def _collect_windows(self, k: int, windows) -> None:
         """Estimation samples of finger k: each valid window (≥ 2 chips used) with the mean F/T wrench (finger
@@ -506,7 +509,8 @@ class Gripper:
         if not 0 < force <= self.config.max_force:
             raise ValueError(f"force must be in (0, {self.config.max_force}] N, got {force}")
         self._arm(always=True)
-        self.mode, self._controller = "grasp", None
+        self._set_law(lib.SG_SLIP_NONE)
+        self.mode = "grasp"
         self._set_force(force)
         self._run_until(lambda: self.force > 0.9 * force, timeout, f"grasp at {force} N")
         self.run(0.2)
@@ -521,7 +525,8 @@ class Gripper:
         if not abs(force) + abs(amplitude) <= self.config.max_force:
             raise ValueError(f"force ± amplitude must be within ±{self.config.max_force} N, got {force} ± {amplitude}")
         self._arm()
-        self._controller, self.mode = None, "force"
+        self._set_law(lib.SG_SLIP_NONE)
+        self.mode = "force"
         self._set_force(force)
         t0 = self.rt.now()
         if amplitude:
@@ -561,7 +566,8 @@ class Gripper:
         squeezed)."""
         if not 0 < voltage <= self.config.max_force / self.servo.k_f:
             raise ValueError(f"voltage must be in (0, {self.config.max_force / self.servo.k_f:.2f}] V, got {voltage}")
-        self._controller, self.mode, self._grasping = None, "release", False
+        self._set_law(lib.SG_SLIP_NONE)
+        self.mode, self._grasping = "release", False
         self._arm()
         self.f_d = -voltage * self.servo.k_f  # V = −f_d/k_f = voltage
         self.servo.set_target(OPEN, self.f_d)
@@ -619,8 +625,7 @@ class Gripper:
     def _start_hold(self, initial: float | None = None) -> None:
         ctrl = SlipAvoidance(self._need_contact(), self._limited(SlipAvoidanceConfig),
                              initial=initial if initial is not None else self.f_d)
-        self._controller, self.mode = (lambda f, v, dt: ctrl.step(f, v)), "hold"
-        self._set_force(ctrl.f_d)  # now, not at the next pair of windows (a silent board may never give one)
+        self._set_law(lib.SG_SLIP_HOLD, ctrl)  # its f_d now, not at the next pair of windows
 
     def lift(self, height: float = 0.05, duration: float = 1.0) -> None:
         """Lifts the object off the table with the arm, holding it with slip-avoidance."""
@@ -643,10 +648,8 @@ class Gripper:
             raise ValueError(f"slide needs 0 < distance ≤ 0.1 m and 0 < duration ≤ 30 s, got {distance}, {duration}")
         ctrl = LinearSlip(distance, duration, self._need_contact(), f_start=max(self.f_d, self.config.f_min),
                           config=self._limited(LinearSlipConfig))
-        self._controller, self.mode = (lambda f, v, dt: ctrl.step(f, v, dt)[0]), "slide"
-        self._run_until(lambda: ctrl.done or self.mode != "slide", duration + 3.0, "slide")
-        if self.mode == "slide":
-            self._start_hold(self.f_d)
+        self._set_law(lib.SG_SLIP_LINEAR, ctrl)
+        self._run_until(lambda: self.mode != "slide", duration + 3.0, "slide")  # the servo holds when it is done
         return ctrl.p
 
     def rotate(self, angle: float, duration: float) -> float:
@@ -655,10 +658,8 @@ class Gripper:
             raise ValueError(f"rotate needs 0 < angle ≤ π rad and 0 < duration ≤ 30 s, got {angle}, {duration}")
         ctrl = RotationalSlip(angle, duration, self._need_contact(), f_start=max(self.f_d, self.config.f_min),
                               config=self._limited(RotationalSlipConfig))
-        self._controller, self.mode = (lambda f, v, dt: ctrl.step(f, v, dt)[0]), "rotate"
-        self._run_until(lambda: ctrl.done or self.mode != "rotate", duration + 3.0, "rotate")
-        if self.mode == "rotate":
-            self._start_hold(self.f_d)
+        self._set_law(lib.SG_SLIP_ROTATE, ctrl)
+        self._run_until(lambda: self.mode != "rotate", duration + 3.0, "rotate")  # the servo holds when it is done
         return ctrl.theta
 
     def hinge(self, angle: float, duration: float, settle: float = 0.5) -> None:
@@ -668,7 +669,7 @@ class Gripper:
             raise ValueError(f"hinge needs |angle| ≤ π rad, 0 < duration ≤ 30 s and 0 ≤ settle ≤ 5 s, got "
                              f"{angle}, {duration}, {settle}")
         ctrl = Hinge(self._need_contact(), self._limited(HingeConfig), initial=self.f_d)
-        self._controller, self.mode = (lambda f, v, dt: ctrl.step(f, v)), "hinge"
+        self._set_law(lib.SG_SLIP_HINGE, ctrl)
         self.run(settle)
         self.rt.robot.rotate(angle, duration)
         self.run(duration + 0.3)

@@ -13,11 +13,10 @@ settings.register_profile("ci", max_examples=400, deadline=None, derandomize=Tru
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "default"))
 
 
-#: How late a real-time session's controller step may come after its velocity windows, s, on the 2-core
-#: machine with one core busy the tests must pass on: one look at the servo (Gripper.POLL, 10 ms) plus two
-#: scheduler slices (EEVDF base slice 0.75 ms · (1 + log2 2 CPUs) = 1.5 ms each: the busy task's turn on the
-#: core the host wakes on, and the simulation's threads woken with it): 3 ms
-HOST_LATE = 0.010 + 0.003
+#: How late the slip law's force reaches the force loop after the window that completed its pair arrived, s:
+#: the servo steps the law in its own thread as the window is decoded (slip.h, sg_servo_set_law), and its next
+#: tick, at most one 500 Hz period later, applies it. No Python scheduling is in that path.
+LAW_LATE = 0.002
 
 
 def window_gap(g, samples: int = 60, every: float = 0.004) -> float:

@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import HOST_LATE, RT_MU_SPREAD, RT_R_SPREAD, check_contact_estimate
+from conftest import LAW_LATE, RT_MU_SPREAD, RT_R_SPREAD, check_contact_estimate
 
 from slipgrip import recording
 from slipgrip.cli import main
@@ -33,13 +33,13 @@ SLIDE_MAX = PLAN.slide_distance + 0.73e-3 + 3 * 1.30e-3
 SLIDE_UNCOUNTED = 1.01e-3 + 3 * 1.34e-3
 # Rotation: stops once the sensors say 30° − 1° (RotationalSlipConfig.tolerance): at least 29° less their
 # 1 %. It runs at most at the trapezoid's peak rate, 30°/(0.75 · 3 s) = 13.3°/s, so after the sensors' 29° it
-# turns at most for one more window (the last one counted), the rise time of the force loop and a late step
-# in real time (conftest.HOST_LATE): 13.3°/s · (8.3 + 22.4 + 13 ms) = 0.58°, plus the sensors' 1 % of 29°:
-# 29.87° < 30°: it never passes its target.
+# turns at most for one more window (the last one counted), the rise time of the force loop and the period
+# until the servo's next tick applies the law's force (conftest.LAW_LATE): 13.3°/s · (8.3 + 22.4 + 2 ms) =
+# 0.44°, plus the sensors' 1 % of 29°: 29.73° < 30°: it never passes its target.
 ROT_TOL = RotationalSlipConfig().tolerance
 ROT_PEAK = PLAN.rotate_angle / (0.75 * PLAN.rotate_time)
 ROT_MIN = (PLAN.rotate_angle - ROT_TOL) * (1 - SENSOR_ANGULAR)
-ROT_UNCOUNTED = ROT_PEAK * (WINDOW + RISE + HOST_LATE) + SENSOR_ANGULAR * PLAN.rotate_angle
+ROT_UNCOUNTED = ROT_PEAK * (WINDOW + RISE + LAW_LATE) + SENSOR_ANGULAR * PLAN.rotate_angle
 #: held objects (lift, reorient) stay put: slip-avoidance keeps a margin of γ_s = 2 over the load, so only the
 #: bristles deflect (m g/(2 σ0 f_n) ≈ 1 µm, μ_s/(σ0 r) = 0.03° at breakaway). A slip at gravity's acceleration
 #: passes 0.1 mm in 4.5 ms; 0.1° is 3 times the bristles' torsional range.

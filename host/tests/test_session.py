@@ -171,19 +171,20 @@ def test_a_late_host_does_not_bias_the_estimate(late_every):
     g = Gripper(LockstepRuntime(plant, obj="case", config=ServoConfig(priority=0, lock_memory=False)))
     g.bias_ft()
     g.grasp(5.0)
-    advance, steps = g.rt.advance, [0]
+    advance, steps, bunches = g.rt.advance, [0], [0]
 
     def late_now_and_then(seconds: float, until_window: bool = True) -> None:
         steps[0] += 1
+        before = int(g.servo.c.windows[0] + g.servo.c.windows[1])
         if late_every and steps[0] % late_every == 0:
             advance(0.025, until_window=False)
         else:
             advance(seconds, until_window)
+        bunches[0] += int(g.servo.c.windows[0] + g.servo.c.windows[1]) - before >= 3
     g.rt.advance = late_now_and_then
-    pairs = g.pairs
     contact = g.estimate_contact()
     g.rt.advance = advance
-    print(f"late every {late_every}: {g.pairs - pairs} pairs, μ_c {contact.mu_c:.4f}, r {contact.r * 1e3:.3f} mm")
-    if late_every:
-        assert g.pairs - pairs < 0.9 * (1.0 + 1.0 + 0.05) * 120  # the host did take windows in bunches
+    print(f"late every {late_every}: {bunches[0]} looks at the servo found ≥ 3 new windows, μ_c {contact.mu_c:.4f}, "
+          f"r {contact.r * 1e3:.3f} mm")
+    assert (bunches[0] > 20) == bool(late_every)  # the late host did take windows in bunches, the on-time one not
     check_contact_estimate(contact.mu_c, contact.r, "case")

@@ -46,7 +46,7 @@ def run_drop(controlled: bool, seconds: float = 1.5):
     g.state.contact = ContactEstimate(0.43, 0.0055)  # the kind of estimate Alg. 1/2 give here
     g.lift(0.05, 0.7)
     if not controlled:
-        g._controller, g.mode, g.f_d = None, "fixed", 4.0
+        g.command_force(4.0)  # no slip controller: the force loop keeps 4 N
     g.run(0.3)
     before = g.rt.plant.object_pose.copy()
     g.rt.plant.attach_weight(0.141, point=(-0.09, 0.0), velocity=(1.0, 0.0))

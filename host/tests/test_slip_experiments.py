@@ -81,10 +81,10 @@ def test_a_fall_out_is_a_failed_trial_with_its_reason(monkeypatch, tmp_path):
     import slipgrip.session as session
 
     class LettingGo(session.Hinge):
-        """A hinge law that asks for almost no force: the object slides out."""
+        """A hinge law that asks for almost no force (0.1 N whatever the load): the object slides out."""
 
-        def step(self, f_bar, v_bar):
-            return 0.1
+        def __init__(self, contact, config=None, initial=0.0):
+            super().__init__(contact, session.HingeConfig(gamma_h=1e-6, k_p_h=0.0, f_n_min=0.1, alpha=0.0), 0.1)
 
     monkeypatch.setattr(session, "Hinge", LettingGo)
     result = hinge.run(["case"], trials=1, log_dir=tmp_path)

@@ -6,7 +6,7 @@ import time
 
 import numpy as np
 import pytest
-from conftest import HOST_LATE, RT_MU_SPREAD, RT_R_SPREAD, check_contact_estimate, window_gap
+from conftest import LAW_LATE, RT_MU_SPREAD, RT_R_SPREAD, check_contact_estimate, window_gap
 
 from slipgrip._core import lib
 from slipgrip.devices import DeviceError, GripperDevice, SerialLink, VelSenseDevice, open_device
@@ -197,18 +197,16 @@ def test_gripper_session_in_real_time_against_the_virtual_plant():
                   f"(sensors {measured * 1e3:.1f} mm); windows {gap * 1e3:.1f} ms apart, {steps} controller steps "
                   f"in {periods:.0f} window periods")
             assert gap >= 0.001  # out of phase (a controller stepped per window of either board ran 2x fast)
-            # once per pair of windows: never more steps than window periods (per window of either board
-            # would be 2x); fewer when the host was late and took several windows of a board in one step,
-            # which depends on the machine's load (how often: `slipgrip bench`), with none lost (no
-            # "fallback" event below reports a ring overflow)
-            assert steps <= 1.05 * periods
+            # once per pair of windows, in the servo thread as each pair completes, whatever the host's load:
+            # as many steps as window periods (per window of either board would be 2x)
+            assert steps == pytest.approx(periods, rel=0.05)
             assert vp.wrist_error is None and vp.wrist_updates > 1000, (vp.wrist_error, vp.wrist_updates)
             # the controller hands over once its sensors say distance − tolerance; what it had not counted yet
-            # is at most the stick-slip burst (≤ 0.15 m/s on the case, see test_session) over one window and a
-            # late step (conftest.HOST_LATE, 13 ms), during which the burst goes on accelerating (at most at
-            # g − 2 μ_c f_n,min/m = 3.4 m/s²): 0.15 m/s · 21.3 ms + 3.4/2 · (13 ms)² = 3.5 mm; the truth is the
-            # sensors' count within their 2 % (the paper's rig) and that
-            uncounted = 0.15 * (1 / 120 + HOST_LATE) + 0.5 * 3.4 * HOST_LATE**2
+            # is at most the stick-slip burst (≤ 0.15 m/s on the case, see test_session) over one window and the
+            # period until the servo's next tick applies the law's force (conftest.LAW_LATE, 2 ms), during which
+            # the burst goes on accelerating (at most at g − 2 μ_c f_n,min/m = 3.4 m/s²): 0.15 m/s · 10.3 ms +
+            # 3.4/2 · (2 ms)² = 1.6 mm; the truth is the sensors' count within their 2 % (the paper's rig) and that
+            uncounted = 0.15 * (1 / 120 + LAW_LATE) + 0.5 * 3.4 * LAW_LATE**2
             assert distance - k.tolerance <= measured <= distance - k.tolerance + uncounted
             assert -0.02 * distance <= slid - measured <= 0.02 * distance + uncounted, \
                 (g.state.events, g.state.log[-1])

@@ -140,6 +140,15 @@ class Servo:
             raise ValueError(f"tare must be 12 finite values (N, N·m), got {t}")
         self._tare = t
 
+    def set_law(self, law) -> None:
+        """Makes `law` (an sg_slip_law_t *) the slip law the servo steps on each pair of velocity windows."""
+        if lib.sg_servo_set_law(self.c, law) != lib.SG_OK:
+            raise ValueError(f"unknown slip law kind {law.kind}")
+
+    def law(self, out) -> None:
+        """Copies the servo's slip law, its counters and last event into `out` (an sg_slip_law_t *)."""
+        lib.sg_servo_get_law(self.c, out)
+
     def queue(self, link: int, data: bytes) -> bool:
         """Queues frame bytes towards a link; False when its queue is full (counted in the snapshot)."""
         return lib.sg_servo_queue_tx(self.c, link, data, len(data)) == lib.SG_OK

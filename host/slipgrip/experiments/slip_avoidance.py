@@ -164,12 +164,6 @@ def _points(h: float, w: float, centre: tuple[float, float], inset: float) -> di
             "corner": (top, centre[1] + lever)}
 
 
-def _freeze_grasp_force(gripper, force: float) -> None:
-    """Open-loop comparison: no slip controller, the force loop keeps `force` N. The session has no public
-    call for a fixed force (only grasp(), which closes anew), so its controller slot is cleared here."""
-    gripper._controller, gripper.mode, gripper.f_d = None, "fixed", float(force)
-
-
 def run_trial(plants: AlignedPlants, name: str, seed: int, config: DisturbanceConfig | None = None,
               fixed_force: bool = False, log_path: str | pathlib.Path | None = None) -> tuple[SlipTrial, _Trace | None]:
     """One trial of the sequence on `name`; with `fixed_force` the grasp force stays at the lift's holding
@@ -206,7 +200,7 @@ def run_trial(plants: AlignedPlants, name: str, seed: int, config: DisturbanceCo
     window = max(1, int(round(0.2 / g.config.period)))
     baseline = float(np.mean([row[3] for row in log[-window:]]))
     if fixed_force:
-        _freeze_grasp_force(g, g.f_d)
+        g.command_force(g.f_d)  # the fixed-force comparison: no slip controller, the force loop keeps f_d
     cfg = probe.plant.c.object.cfg
     h, w = float(cfg.size[0]), float(cfg.size[1])
     points = _points(h, w, (float(cfg.centre[0]), float(cfg.centre[1])), config.edge_inset)
