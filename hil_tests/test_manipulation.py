@@ -1,6 +1,8 @@
 """Acceptance tests of the whole system in real time: homing and opening range, sine tracking, the velocity
 sensor on a rig stroke, the contact estimation and the slip controllers (virtual devices by default)."""
 import math
+import pathlib
+import sys
 import threading
 import time
 
@@ -13,6 +15,9 @@ from slipgrip.devices import open_device
 from slipgrip.metrics import sine_fit
 from slipgrip.session import Gripper, SessionConfig
 from slipgrip.experiments.paper_data import ESTIMATION
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "host" / "tests"))
+from demo_bounds import DemoBounds  # noqa: E402 - the demo's truth bounds, shared with the host tests
 
 
 def test_homing_finds_the_opening_range(hardware, measure):
@@ -228,7 +233,10 @@ def _demo_run(hardware) -> tuple[dict, list[str]]:
 
 def test_slide_and_rotation(hardware, measure):
     """The paper's demonstration in real time: lift, slide 30 mm, hinge, reorient, rotate 30°, hold. One run
-    decides, on the virtual devices as on hardware (their boards and boxes run in C on their own clocks)."""
+    decides, on the virtual devices as on hardware (their boards and boxes run in C on their own clocks). On the
+    virtual devices every stage is judged by the plant's truth with the bounds the host tests derive
+    (demo_bounds.py, for the case the virtual plant holds); on hardware there is no truth beside the sensors,
+    so only the demo's own checks decide (its sensors against its targets): measure the object there."""
     result, fallbacks = _demo_run(hardware)
     stages = {s["name"]: s for s in result["stages"]}
     measure(stages=" ".join(f"{s['name']}:{'ok' if s['ok'] else 'FAIL'}" for s in result["stages"]),
@@ -236,3 +244,5 @@ def test_slide_and_rotation(hardware, measure):
             slide_true_mm=round((stages.get("slide", {}).get("true_distance") or float("nan")) * 1e3, 1),
             rotate_measured_deg=round(math.degrees(stages.get("rotate", {}).get("measured_angle", float("nan"))), 1))
     assert result["success"], ([s for s in result["stages"] if not s["ok"]], fallbacks)
+    if hardware["virtual"] is not None:
+        DemoBounds.for_object("case").check(stages)

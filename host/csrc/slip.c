@@ -77,8 +77,11 @@ void sg_linear_slip_init(sg_linear_slip_t *self, const sg_linear_slip_config_t *
     self->done = 0;
 }
 
-/// Gave up short of the target: after the trajectory time, standing still for settle_time. t and still
-/// are this step's; *since keeps when the rest began (< 0: moving).
+/// Gave up short of the target: after the trajectory time, standing still for settle_time while the law
+/// asks for no more than its floor (it cannot lower the force any further to let the object go on). In
+/// stick-slip the object stands still between bursts while the force is still coming down; giving up then
+/// ends a slide short in a stick phase. t and still are this step's; *since keeps when the rest began (< 0:
+/// moving or still above the floor).
 static int gave_up(double *since, double t, int over_time, int still, double settle_time)
 {
     if (over_time && still) {
@@ -110,7 +113,8 @@ double sg_linear_slip_step(sg_linear_slip_t *self, const double f[3], const doub
     const double distance = self->trajectory.distance;
     const int reached = self->p >= distance - k->tolerance;
     const int over_time = self->t >= self->trajectory.duration;
-    const int up = gave_up(&self->still_since, self->t, over_time, v_t < k->still_speed, k->settle_time);
+    const int up = gave_up(&self->still_since, self->t, over_time, v_t < k->still_speed && f_nc <= k->f_n_min,
+                           k->settle_time);
     self->done = (uint8_t)(reached || (over_time && self->p > distance) || up);
     self->f_d = min2(max2(f_nc, k->f_n_min), k->max_force);
     return self->f_d;
@@ -160,13 +164,15 @@ double sg_rotational_slip_step(sg_rotational_slip_t *self, const double f[3], co
     self->integral = clamp(self->integral + e * dt, -bound, bound);
     const double f_nc = self->f_tau - k->k_p_tau * self->f_tau * e - k->k_i_tau * self->integral +
                         k->k_d_tau * self->f_tau * self->dw;
-    const double angle = self->trajectory.distance;
-    const int over_time = self->t >= self->trajectory.duration;
-    const int up = gave_up(&self->still_since, self->t, over_time, self->w_f < k->still_speed, k->settle_time);
-    self->done = (uint8_t)(self->theta >= angle - k->tolerance || (over_time && self->theta > angle) || up);
     // f̄_t collapses while the object stick-slips (it is falling, not loaded): the linear slip limit uses
     // the tangential load it was held against when the rotation started, if that is larger
-    const double f_d = max2(max2(f_nc, max2(f_t, self->f_t_hold) / c->mu_c), k->f_n_min);
+    const double floor = max2(max2(f_t, self->f_t_hold) / c->mu_c, k->f_n_min);
+    const double angle = self->trajectory.distance;
+    const int over_time = self->t >= self->trajectory.duration;
+    const int up = gave_up(&self->still_since, self->t, over_time, self->w_f < k->still_speed && f_nc <= floor,
+                           k->settle_time);
+    self->done = (uint8_t)(self->theta >= angle - k->tolerance || (over_time && self->theta > angle) || up);
+    const double f_d = max2(f_nc, floor);
     self->f_d = min2(f_d > self->f_d ? f_d : k->decay * self->f_d + (1.0 - k->decay) * f_d, k->max_force);
     return self->f_d;
 }

@@ -13,10 +13,6 @@ settings.register_profile("ci", max_examples=400, deadline=None, derandomize=Tru
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "default"))
 
 
-#: How late the slip law's force reaches the force loop after the window that completed its pair arrived, s:
-#: the servo steps the law in its own thread as the window is decoded (slip.h, sg_servo_set_law), and its next
-#: tick, at most one 500 Hz period later, applies it. No Python scheduling is in that path.
-LAW_LATE = 0.002
 
 
 def window_gap(g, samples: int = 60, every: float = 0.004) -> float:

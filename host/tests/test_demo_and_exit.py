@@ -1,71 +1,21 @@
 """The paper's final demonstration as `slipgrip demo`, and what leaving a session does: on_exit hold or
 release, also after an exception or Ctrl-C, with the log closed intact; bad command lines refused."""
 import json
-import math
 
 import numpy as np
 import pytest
-from conftest import LAW_LATE, RT_MU_SPREAD, RT_R_SPREAD, check_contact_estimate
+from conftest import RT_MU_SPREAD, RT_R_SPREAD, check_contact_estimate
+from demo_bounds import DemoBounds
 
 from slipgrip import recording
 from slipgrip.cli import main
-from slipgrip.control.linear_slip import LinearSlipConfig
-from slipgrip.control.rotational_slip import RotationalSlipConfig
 from slipgrip.demo import DEMO_OBJECT, DemoPlan, run_sequence, simulated_session
-from slipgrip.experiments.paper_data import STEP_RESPONSE
 from slipgrip.session import Gripper, SessionConfig
 
 STAGES = ["grasp", "estimate", "lift", "slide", "hinge", "reorient", "rotate", "hold"]
 
-# What the demo's stages must achieve in the plant's truth, from the paper and the controllers' own rules.
-PLAN = DemoPlan()
-#: the velocity sensors' displacement error on the paper's rig: ≈ 2 % linear over 100 mm, < 1 % angular
-SENSOR_LINEAR, SENSOR_ANGULAR = 0.02, 0.01
-#: one velocity window (the boards' 120 Hz), s; the plastic's 10–90 % force rise time (Tab. step response)
-WINDOW, RISE = 1 / 120, STEP_RESPONSE[DEMO_OBJECT]["t_r"][0]
-# Slide: the controller stops once its sensors say target − tolerance, so the truth is at least that less
-# the sensors' 2 %: 30 − 1 − 0.6 = 28.4 mm. Above: the paper's own accuracy on the plastic (Tab. linear
-# slippage, 20 and 40 mm in 2 s, interpolated to 30 mm: x − target 0.73 ± 1.30 mm, x − x̂ 1.01 ± 1.34 mm),
-# mean + 3σ: 34.6 mm, and the truth at most 5.0 mm beyond what the sensors counted (the stick-slip burst the
-# hand-over to slip-avoidance catches), at least 2 % (0.6 mm) short of it.
-SLIDE_MIN = PLAN.slide_distance - LinearSlipConfig().tolerance - SENSOR_LINEAR * PLAN.slide_distance
-SLIDE_MAX = PLAN.slide_distance + 0.73e-3 + 3 * 1.30e-3
-SLIDE_UNCOUNTED = 1.01e-3 + 3 * 1.34e-3
-# Rotation: stops once the sensors say 30° − 1° (RotationalSlipConfig.tolerance): at least 29° less their
-# 1 %. It runs at most at the trapezoid's peak rate, 30°/(0.75 · 3 s) = 13.3°/s, so after the sensors' 29° it
-# turns at most for one more window (the last one counted), the rise time of the force loop and the period
-# until the servo's next tick applies the law's force (conftest.LAW_LATE): 13.3°/s · (8.3 + 22.4 + 2 ms) =
-# 0.44°, plus the sensors' 1 % of 29°: 29.73° < 30°: it never passes its target.
-ROT_TOL = RotationalSlipConfig().tolerance
-ROT_PEAK = PLAN.rotate_angle / (0.75 * PLAN.rotate_time)
-ROT_MIN = (PLAN.rotate_angle - ROT_TOL) * (1 - SENSOR_ANGULAR)
-ROT_UNCOUNTED = ROT_PEAK * (WINDOW + RISE + LAW_LATE) + SENSOR_ANGULAR * PLAN.rotate_angle
-#: held objects (lift, reorient) stay put: slip-avoidance keeps a margin of γ_s = 2 over the load, so only the
-#: bristles deflect (m g/(2 σ0 f_n) ≈ 1 µm, μ_s/(σ0 r) = 0.03° at breakaway). A slip at gravity's acceleration
-#: passes 0.1 mm in 4.5 ms; 0.1° is 3 times the bristles' torsional range.
-HELD_SLIP, HELD_TURN = 1e-4, math.radians(0.1)
-
-
-def _check_demo_against_truth(by: dict) -> None:
-    """Every stage's result in the plant's truth (SI units), with the bounds derived above."""
-    for name, key in (("lift", "true_slip_distance"), ("slide", "true_distance"),
-                      ("hinge", "true_object_turn_in_world"), ("reorient", "true_turn_in_grasp"),
-                      ("rotate", "true_angle")):
-        assert by[name][key] is not None, f"{name}: no ground truth beside the sensors"
-    assert abs(by["lift"]["true_slip_distance"]) < HELD_SLIP
-    slide = by["slide"]
-    assert SLIDE_MIN <= slide["true_distance"] <= SLIDE_MAX
-    assert -SENSOR_LINEAR * PLAN.slide_distance <= slide["true_distance"] - slide["measured_distance"] <= \
-        SLIDE_UNCOUNTED
-    # the hinge: the object keeps hanging (within the demo's 15°) while the wrist turns 45°, i.e. it turns
-    # in the grasp by the rest
-    hinge = by["hinge"]
-    assert abs(hinge["true_object_turn_in_world"]) < PLAN.hinge_tolerance
-    assert abs(hinge["true_turn_in_grasp"]) > PLAN.hinge_angle - PLAN.hinge_tolerance
-    assert abs(by["reorient"]["true_turn_in_grasp"]) < HELD_TURN
-    rotate = by["rotate"]
-    assert ROT_MIN <= rotate["true_angle"] <= PLAN.rotate_angle
-    assert -SENSOR_ANGULAR * PLAN.rotate_angle <= rotate["true_angle"] - rotate["measured_angle"] <= ROT_UNCOUNTED
+#: the bounds (demo_bounds.py) for the demo's object
+BOUNDS = DemoBounds.for_object(DEMO_OBJECT)
 
 
 def test_demo_json_has_every_stage_in_si_units(tmp_path, capsys):
@@ -77,7 +27,7 @@ def test_demo_json_has_every_stage_in_si_units(tmp_path, capsys):
     assert [s["name"] for s in result["stages"]] == STAGES and all(s["ok"] for s in result["stages"])
     by = {s["name"]: s for s in result["stages"]}
     assert by["slide"]["target_distance"] == 0.030  # SI: metres
-    _check_demo_against_truth(by)
+    BOUNDS.check(by)
     check_contact_estimate(by["estimate"]["mu_c"], by["estimate"]["r"], DEMO_OBJECT)
     assert by["hold"]["force"] > 1.0
     assert "SUCCESS: 8/8 stages ok" in out and "ok   rotate" in out
@@ -213,7 +163,7 @@ def test_demo_on_device_urls_against_the_served_plant(tmp_path, capsys):
     rc, result, sp = _served_demo(tmp_path, 1)
     assert rc == 0 and result["success"], [s for s in result["stages"] if not s["ok"]]
     by = {s["name"]: s for s in result["stages"]}
-    _check_demo_against_truth(by)  # the served plant's truth, read over its truth endpoint
+    BOUNDS.check(by)  # the served plant's truth, read over its truth endpoint
     check_contact_estimate(by["estimate"]["mu_c"], by["estimate"]["r"], DEMO_OBJECT, RT_MU_SPREAD, RT_R_SPREAD)
     meta = recording.metadata(tmp_path / "demo1.mcap")
     assert meta["runtime"] == "realtime" and meta["gripper"] == sp.gripper

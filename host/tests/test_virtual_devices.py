@@ -6,7 +6,8 @@ import time
 
 import numpy as np
 import pytest
-from conftest import LAW_LATE, RT_MU_SPREAD, RT_R_SPREAD, check_contact_estimate, window_gap
+from conftest import RT_MU_SPREAD, RT_R_SPREAD, check_contact_estimate, window_gap
+from demo_bounds import LAW_LATE
 
 from slipgrip._core import lib
 from slipgrip.devices import DeviceError, GripperDevice, SerialLink, VelSenseDevice, open_device
@@ -203,7 +204,7 @@ def test_gripper_session_in_real_time_against_the_virtual_plant():
             assert vp.wrist_error is None and vp.wrist_updates > 1000, (vp.wrist_error, vp.wrist_updates)
             # the controller hands over once its sensors say distance − tolerance; what it had not counted yet
             # is at most the stick-slip burst (≤ 0.15 m/s on the case, see test_session) over one window and the
-            # period until the servo's next tick applies the law's force (conftest.LAW_LATE, 2 ms), during which
+            # period until the servo's next tick applies the law's force (demo_bounds.LAW_LATE, 2 ms), during which
             # the burst goes on accelerating (at most at g − 2 μ_c f_n,min/m = 3.4 m/s²): 0.15 m/s · 10.3 ms +
             # 3.4/2 · (2 ms)² = 1.6 mm; the truth is the sensors' count within their 2 % (the paper's rig) and that
             uncounted = 0.15 * (1 / 120 + LAW_LATE) + 0.5 * 3.4 * LAW_LATE**2
