@@ -126,7 +126,7 @@ void sg_rotational_slip_init(sg_rotational_slip_t *self, const sg_rotational_sli
     self->cfg = *cfg;
     self->contact = contact;
     self->trajectory = (sg_trapezoid_t){angle, duration, 0.25};
-    self->t = self->theta = self->integral = self->w_prev = self->dw = self->w_f = 0.0;
+    self->t = self->theta = self->turn = self->integral = self->w_prev = self->dw = self->w_f = 0.0;
     self->f_tau = f_start;
     self->f_t_hold = -1.0;
     self->still_since = -1.0;
@@ -141,7 +141,10 @@ double sg_rotational_slip_step(sg_rotational_slip_t *self, const double f[3], co
     const sg_contact_t *c = &self->contact;
     self->t += dt;
     const double w_a = fabs(v[2]);
-    self->theta += w_a * dt;
+    // the net turn, not the paper's ∫|ω̄| dt: in stick-slip the object rocks back after each burst, and
+    // counting that as turning stopped the case's rotations a degree short (29° counted, 28° turned)
+    self->turn += v[2] * dt;
+    self->theta = fabs(self->turn);
     double traj[3];
     sg_trapezoid_at(&self->trajectory, self->t, traj);
     const double w_c = traj[1] + k->k_p_w * (traj[0] - self->theta);

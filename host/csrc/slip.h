@@ -92,7 +92,9 @@ typedef struct sg_rotational_slip {
     sg_rotational_slip_config_t cfg;
     sg_contact_t contact;
     sg_trapezoid_t trajectory;
-    double t, theta;     ///< s since the start; rad turned, ∫|ω̄| dt
+    double t;            ///< s since the start
+    double turn;         ///< rad, ∫ω̄ dt (signed)
+    double theta;        ///< rad turned, |∫ω̄ dt| (the paper: ∫|ω̄| dt, which counts rocking as turning)
     double integral, w_prev, dw, w_f;
     double f_tau;        ///< N, the torque-holding force estimate
     double f_t_hold;     ///< N, the tangential load at the first step (< 0: not yet)

@@ -74,6 +74,12 @@ static void test_steps(void)
     SG_CHECK(sg_rotational_slip_step(&r, held, still, 0.01) >= 4.0 - 1e-12 && r.f_t_hold == 2.0);
     const double light[3] = {0.1, 0.0, 0.0};
     SG_CHECK(sg_rotational_slip_step(&r, light, still, 0.01) >= 4.0 - 1e-12);  // still 2 N / 0.5
+    // θ is the net turn: 10 ms at −0.2 rad/s, then a rock back at +0.05 rad/s: 2 − 0.5 = 1.5 mrad (∫|ω̄| would
+    // say 2.5)
+    const double turning[3] = {0.0, 0.0, -0.2}, rocking[3] = {0.0, 0.0, 0.05};
+    (void)sg_rotational_slip_step(&r, held, turning, 0.01);
+    (void)sg_rotational_slip_step(&r, held, rocking, 0.01);
+    SG_CHECK(fabs(r.theta - 0.0015) < 1e-15 && fabs(r.turn + 0.0015) < 1e-15);
 
     // hinge: γ_h f̄_t/μ̄_c + k_P,h v̄_t = 1.4 · 1 / 0.5 + 100 · 0.01 = 3.8 N, up at once, max_force clamps
     const sg_hinge_config_t hcfg = {1.4, 100.0, 0.9, 0.95, 45.0};

@@ -1,10 +1,12 @@
 """Rotational slip control (paper Sec. "Rotational Slip Control") and hinge mode (Sec. "Hinge Mode").
 
 Rotational: the gripper stays still and gravity turns an off-centre object in the grasp along θ_d(t):
-    ω_c = ω_d + k_P,ω (θ_d − θ),  θ = ∫|ω̄| dt,  e_ω = ω_c − |ω̄|
+    ω_c = ω_d + k_P,ω (θ_d − θ),  θ = |∫ω̄ dt|,  e_ω = ω_c − |ω̄|
     f_n,c = f_τ − k_P,τ f_τ e_ω − k_I,τ ∫e_ω dt + k_D,τ f_τ dω_a/dt
     f_τ ← α f_τ + (1 − α) |τ̄|/(μ̄_c r̄ γ_τ) while |dω̄/dt| < 0.1 (held otherwise)
     f_d = max(f_n,c, max(f̄_t, f̄_t at the start)/μ̄_c, f_n,min), with dω_a/dt low-passed (see step)
+The paper integrates θ = ∫|ω̄| dt; we take the net turn: in stick-slip the object rocks back after each
+burst, and ∫|ω̄| counts that as turning (on the case it stopped at 29° counted, 28° turned).
 Hinge: the object turns freely while linear slip is prevented: f_d = γ_h f̄_t/μ̄_c + k_P,h v̄_t.
 Both decay decreases of f_d and clamp their own state f_d to max_force, so after a demand above max_force
 the decay starts from max_force, not from the demand.
