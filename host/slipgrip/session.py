@@ -2,9 +2,10 @@
 then hold, slide, rotate or hinge it in hand. Runs on the simulated plant by default (lockstep, faster than
 real time) and on hardware through a RealtimeRuntime; the controllers cannot tell the difference.
 
-Every method blocks until its motion is done. A supervisor runs on every tick: stale F/T or velocity data
-or invalid velocity estimates make the active slip controller fall back to slip-avoidance at the last
-safe force (never below `f_min`), and an object that leaves the grasp is reported; both go to `events`.
+Every method blocks until its motion is done. The servo checks on every tick and every window: stale F/T or
+velocity data or invalid velocity estimates make the active slip controller fall back to slip-avoidance at
+the last safe force (never below `f_min`), and an object that leaves the grasp is reported; both go to
+`events`.
 
 Leaving the session (normally, by an exception or by Ctrl-C) applies `SessionConfig.on_exit`: "hold" keeps
 an object that is in the grasp at the last safe force and hands it to the firmware's watchdog hold (which
@@ -104,8 +105,9 @@ class Session:
 
 class Gripper:
     """See the module docstring. `runtime` is a LockstepRuntime or a RealtimeRuntime: either way the
-    grasp-force loop is the host servo in C (slipgrip.control.servo); this object sets its target, reads its
-    ticks and steps the slip controllers once per pair of velocity windows with the boards' own dt."""
+    grasp-force loop and the slip controllers are the host servo in C (slipgrip.control.servo, slip.h), which
+    steps the active controller once per pair of velocity windows with the boards' own dt; this object chooses
+    the controller and the target, and reads back its ticks, windows and the controller's state."""
 
     def __init__(self, runtime, config: SessionConfig | None = None, log_path=None,
                  metadata: dict | None = None) -> None:
