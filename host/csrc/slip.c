@@ -141,10 +141,10 @@ double sg_rotational_slip_step(sg_rotational_slip_t *self, const double f[3], co
     const sg_contact_t *c = &self->contact;
     self->t += dt;
     const double w_a = fabs(v[2]);
-    // the net turn, not the paper's ∫|ω̄| dt: in stick-slip the object rocks back after each burst, and
-    // counting that as turning stopped the case's rotations a degree short (29° counted, 28° turned)
+    // the net turn by default, not the paper's ∫|ω̄| dt: in stick-slip the object rocks back after each
+    // burst, and counting that as turning stopped the case's rotations a degree short (29° counted, 28° turned)
     self->turn += v[2] * dt;
-    self->theta = fabs(self->turn);
+    self->theta = k->net_turn ? fabs(self->turn) : self->theta + w_a * dt;
     double traj[3];
     sg_trapezoid_at(&self->trajectory, self->t, traj);
     const double w_c = traj[1] + k->k_p_w * (traj[0] - self->theta);

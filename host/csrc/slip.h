@@ -86,6 +86,7 @@ double sg_linear_slip_step(sg_linear_slip_t *self, const double f[3], const doub
 typedef struct sg_rotational_slip_config {
     double k_p_w, k_p_tau, k_i_tau, k_d_tau, alpha, f_n_min, eps, integral_limit, tolerance, still_speed,
         settle_time, derivative_cutoff_hz, decay, max_force;
+    uint8_t net_turn;  ///< 1: θ = |∫ω̄ dt|, the net turn; 0: the paper's θ = ∫|ω̄| dt (counts rocking as turning)
 } sg_rotational_slip_config_t;
 
 typedef struct sg_rotational_slip {
@@ -94,7 +95,7 @@ typedef struct sg_rotational_slip {
     sg_trapezoid_t trajectory;
     double t;            ///< s since the start
     double turn;         ///< rad, ∫ω̄ dt (signed)
-    double theta;        ///< rad turned, |∫ω̄ dt| (the paper: ∫|ω̄| dt, which counts rocking as turning)
+    double theta;        ///< rad turned: |∫ω̄ dt| (net_turn) or ∫|ω̄| dt
     double integral, w_prev, dw, w_f;
     double f_tau;        ///< N, the torque-holding force estimate
     double f_t_hold;     ///< N, the tangential load at the first step (< 0: not yet)

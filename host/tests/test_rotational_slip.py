@@ -7,7 +7,7 @@ import pytest
 from slipgrip._core import ffi, lib
 from slipgrip.control.force_loop import ForceLoop, grasp_force
 from slipgrip.control.frames import average_in_middle, planar_wrench
-from slipgrip.control.rotational_slip import Hinge, RotationalSlip
+from slipgrip.control.rotational_slip import Hinge, RotationalSlip, RotationalSlipConfig
 from slipgrip.control.slip_avoidance import ContactEstimate, SlipAvoidance
 from slipgrip.devices.robot import G, SimulatedRobot
 from slipgrip.experiments.step_response import AlignedPlants
@@ -76,3 +76,14 @@ def test_rotates_forty_five_degrees_in_two_seconds():
     print(f"turned {math.degrees(turned):.1f}° (sensor {math.degrees(rot.theta):.1f}°) in {rot.t:.2f} s")
     assert math.degrees(turned) == pytest.approx(45, abs=8)
     assert math.degrees(rot.theta) == pytest.approx(math.degrees(turned), abs=5)
+
+
+@pytest.mark.parametrize("net_turn, counted", [(True, 0.0015), (False, 0.0025)])
+def test_the_angle_is_the_net_turn_unless_the_papers_method_is_asked_for(net_turn, counted):
+    # 10 ms turning at −0.2 rad/s, then rocking back at +0.05 rad/s: 1.5 mrad net; the paper's ∫|ω̄| dt counts
+    # 2.5 mrad, the rock back as more turning
+    rot = RotationalSlip(math.radians(30), 3.0, ContactEstimate(0.5, 0.005), 3.0,
+                         RotationalSlipConfig(net_turn=net_turn))
+    rot.step((2.0, 0.0, 0.0), (0.0, 0.0, -0.2), 0.01)
+    rot.step((2.0, 0.0, 0.0), (0.0, 0.0, 0.05), 0.01)
+    assert rot.theta == pytest.approx(counted, abs=1e-15)

@@ -67,7 +67,7 @@ static void test_steps(void)
 
     // rotational: 30° in 3 s; the first step holds the tangential load it starts against, so f_d ≥ f̄_t/μ̄_c
     const sg_rotational_slip_config_t rcfg = {2.0, 2.0, 40.0, 0.05, 0.95, 0.9, 1e-5, 20.0, 0.017453292519943295,
-                                              0.02, 0.1, 10.0, 0.75, 45.0};
+                                              0.02, 0.1, 10.0, 0.75, 45.0, 1};
     sg_rotational_slip_t r;
     sg_rotational_slip_init(&r, &rcfg, CONTACT, 0.5235987755982988, 3.0, 3.0);
     const double held[3] = {2.0, 0.0, 0.0};
@@ -80,6 +80,12 @@ static void test_steps(void)
     (void)sg_rotational_slip_step(&r, held, turning, 0.01);
     (void)sg_rotational_slip_step(&r, held, rocking, 0.01);
     SG_CHECK(fabs(r.theta - 0.0015) < 1e-15 && fabs(r.turn + 0.0015) < 1e-15);
+    sg_rotational_slip_config_t paper = rcfg;  // the paper's ∫|ω̄| dt counts the rock back as turning
+    paper.net_turn = 0;
+    sg_rotational_slip_init(&r, &paper, CONTACT, 0.5235987755982988, 3.0, 3.0);
+    (void)sg_rotational_slip_step(&r, held, turning, 0.01);
+    (void)sg_rotational_slip_step(&r, held, rocking, 0.01);
+    SG_CHECK(fabs(r.theta - 0.0025) < 1e-15);
 
     // hinge: γ_h f̄_t/μ̄_c + k_P,h v̄_t = 1.4 · 1 / 0.5 + 100 · 0.01 = 3.8 N, up at once, max_force clamps
     const sg_hinge_config_t hcfg = {1.4, 100.0, 0.9, 0.95, 45.0};

@@ -57,7 +57,10 @@ def c_config(cfg: Any, ctype: str):
     """The C struct `ctype` (slip.h) holding the dataclass `cfg`'s fields, by name."""
     from slipgrip._core import ffi
 
-    return ffi.new(f"{ctype} *", {f.name: float(getattr(cfg, f.name)) for f in dataclasses.fields(cfg)})
+    def c_value(v: Any) -> Any:
+        return int(v) if isinstance(v, bool) else float(v)
+
+    return ffi.new(f"{ctype} *", {f.name: c_value(getattr(cfg, f.name)) for f in dataclasses.fields(cfg)})
 
 
 def c_contact(contact: Any):

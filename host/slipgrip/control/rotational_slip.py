@@ -5,8 +5,9 @@ Rotational: the gripper stays still and gravity turns an off-centre object in th
     f_n,c = f_τ − k_P,τ f_τ e_ω − k_I,τ ∫e_ω dt + k_D,τ f_τ dω_a/dt
     f_τ ← α f_τ + (1 − α) |τ̄|/(μ̄_c r̄ γ_τ) while |dω̄/dt| < 0.1 (held otherwise)
     f_d = max(f_n,c, max(f̄_t, f̄_t at the start)/μ̄_c, f_n,min), with dω_a/dt low-passed (see step)
-The paper integrates θ = ∫|ω̄| dt; we take the net turn: in stick-slip the object rocks back after each
-burst, and ∫|ω̄| counts that as turning (on the case it stopped at 29° counted, 28° turned).
+The paper integrates θ = ∫|ω̄| dt; by default we take the net turn (RotationalSlipConfig.net_turn): in
+stick-slip the object rocks back after each burst, and ∫|ω̄| counts that as turning (on the case the demo's
+rotation stopped at 29° counted, 28° turned).
 Hinge: the object turns freely while linear slip is prevented: f_d = γ_h f̄_t/μ̄_c + k_P,h v̄_t.
 Both decay decreases of f_d and clamp their own state f_d to max_force, so after a demand above max_force
 the decay starts from max_force, not from the demand.
@@ -44,6 +45,9 @@ class RotationalSlipConfig:
     # object the law limit-cycles at ~7 Hz between 1.2 and 20 N without it (0/5 demos, 5/5 with 0.75).
     decay: float = decay_factor(0.75)
     max_force: float = positive(45.0, "N: f_d never exceeds it, the gripper's limit (SessionConfig.max_force)")
+    # True: θ = |∫ω̄ dt|, the net turn (ours); False: the paper's θ = ∫|ω̄| dt, which counts the rocking of
+    # stick-slip as turning
+    net_turn: bool = True
 
     def __post_init__(self) -> None:
         validate(self)
