@@ -17,6 +17,7 @@ from slipgrip.session import Gripper, SessionConfig
 from slipgrip.experiments.paper_data import ESTIMATION
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "host" / "tests"))
+from contact_bounds import RT_MU_SPREAD, RT_R_SPREAD, check_contact_estimate  # noqa: E402 - shared bands
 from demo_bounds import DemoBounds  # noqa: E402 - the demo's truth bounds, shared with the host tests
 
 
@@ -207,8 +208,11 @@ def _session(hardware) -> Gripper:
 
 
 def test_estimation_is_plausible(hardware, measure):
-    """The paper's exploration on the object standing under the gripper: μ_c and r in a plausible range
-    (and, on the virtual plant's case, within 15 % of the paper's mean μ_c)."""
+    """The paper's exploration on the object standing under the gripper. On the virtual devices the estimate
+    is judged against the plant's contact of the case with the host tests' real-time bands (contact_bounds.py:
+    each within 4 spreads of the estimation's known biases); on hardware, with no truth beside it, only a
+    plausible range (μ_c 0.1–1.2 and r 1–15 mm; the paper measured 0.36–0.54 and 3.9–7.9 mm) and the
+    paper's mean μ_c of the case within 15 %."""
     if hardware["virtual"] is not None:
         hardware["virtual"].place_object()  # earlier tests slid it through the grasp
     with _session(hardware) as g:
@@ -217,8 +221,10 @@ def test_estimation_is_plausible(hardware, measure):
         c = g.estimate_contact()
         g.release()
     measure(mu_c=round(c.mu_c, 3), r_mm=round(c.r * 1e3, 2))
-    assert 0.1 < c.mu_c < 1.2 and 0.001 < c.r < 0.015
     if hardware["virtual"] is not None:
+        check_contact_estimate(c.mu_c, c.r, "case", RT_MU_SPREAD, RT_R_SPREAD)
+    else:
+        assert 0.1 < c.mu_c < 1.2 and 0.001 < c.r < 0.015
         paper = np.mean([ESTIMATION["case"][k]["mean"][1] for k in (1, 2)])
         assert c.mu_c == pytest.approx(paper, rel=0.15)
 
