@@ -319,6 +319,12 @@ def test_the_whole_follow_program_is_well_formed_urscript(program):
     assert [c[3] for c in servoj] == [["t", "lookahead_time", "gain"]]
     assert f"SG_STEPTIME = {program.steptime!r}" in text and f"SG_SUBSTEPS = {program.substeps}" in text
     assert "servoj(q, t=SG_STEPTIME, " in text
+    # past the newest answer's last setpoint it extrapolates for enough cycles to cover the host's specified
+    # lateness (e-Series at 500 Hz: 4 × 2 ms ≥ 8 ms), never fewer than EXTRAPOLATED, then holds
+    e = program.extrapolated
+    assert e >= ur_script.EXTRAPOLATED and e * program.period >= ur_script.HOST_LATENESS - 1e-12
+    assert e == ur_script.EXTRAPOLATED or (e - 1) * program.period < ur_script.HOST_LATENESS
+    assert f"while k < n and k < {ur_script.SETPOINTS - 1 + e}:" in text
     # the program stops the arm on its way out
     assert [c[1] for c in found["calls"]][-2:] == ["stopl", "textmsg"]
 

@@ -1,5 +1,6 @@
 """The UR driver over real RTDE and secondary-interface sockets, against the simulated controller (which runs the
 follow program's URScript text as sent); the RTDE package codec as properties."""
+import bisect
 import dataclasses
 import errno
 import json
@@ -538,17 +539,73 @@ def _servoj_lag(cfg: URConfig) -> _Lag:
     return _Lag(tau - cfg.lead, abs(1 / cfg.servo_gain - tau**2 / 2))
 
 
-def _stall_allowance(c: SimulatedURController, since: float, until: float, period: float) -> tuple[int, float]:
-    """What the simulator's stalls did to the program between `since` and `until` (time.monotonic): the
-    cycles in which it held the last target while the host's plan moved (the longest run), and its longest
-    suspension (s, the gap between servoj calls beyond one cycle)."""
+def _extrapolated_cycles(c: SimulatedURController, since: float, until: float) -> int:
+    """The most cycles past the newest answer's last setpoint in which the program took a target between
+    `since` and `until` (time.monotonic), from the controller's logs: each servoj's cycle is the cycle number
+    the program wrote in its frame (or the last before it), the answer it read the newest input package
+    applied before that frame, and the target is that answer's pose cycle − N (N its first cycle; a prompt
+    host's answer is read as pose 1), past pose SETPOINTS − 1 extrapolated. 0: no cycle extrapolated;
+    more than the program's `extrapolated`: it held a target (the host was later than HOST_LATENESS)."""
+    writes = [w for w in list(c.output_log) if w.index == ur_script.CYCLE_REGISTER]
+    inputs = list(c.input_log)
+    write_frames, input_frames = [w.program_frames for w in writes], [a.program_frames for a in inputs]
+    past = 0
+    for s in list(c.servo_calls):
+        if not since <= c.host_time(s.timestamp) <= until:
+            continue
+        w = bisect.bisect_right(write_frames, s.program_frames) - 1
+        a = bisect.bisect_left(input_frames, s.program_frames) - 1
+        assert w >= 0 and a >= 0, "the controller's logs do not reach back to this servoj"
+        n = writes[w].value - int(inputs[a].values[FIRST_CYCLE_FIELD])
+        past = max(past, n - (ur_script.SETPOINTS - 1))
+    return past
+
+
+def _suspension(c: SimulatedURController, since: float, until: float) -> float:
+    """The longest the program was suspended between `since` and `until` (time.monotonic): the simulator's
+    control thread woke more than STALL_FRAMES frames late (s, the gap between servoj calls beyond their t)."""
     calls = [s for s in list(c.servo_calls) if since <= c.host_time(s.timestamp) <= until]
-    held = run = 0
-    for a, b in zip(calls, calls[1:]):
-        run = run + 1 if a.q == b.q else 0
-        held = max(held, run)
-    gap = max([b.timestamp - a.timestamp - a.t for a, b in zip(calls, calls[1:])] + [0.0])
-    return held, max(0.0, gap) + (period if gap > 1e-9 else 0.0)
+    return max([b.timestamp - a.timestamp - a.t for a, b in zip(calls, calls[1:])] + [0.0])
+
+
+def _check_program_timing(c: SimulatedURController, robot: URRobot, since: float, until: float) -> None:
+    """The two conditions the tracking bounds are derived under, asserted: the program never held a target
+    (the driver answered within HOST_LATENESS, which its extrapolation covers), and the simulator (the test's
+    infrastructure, not the code under test) never suspended the program. Its control thread does that only
+    when it wakes more than STALL_FRAMES frames (24 ms on a CB3) late, three times the wake-up bound
+    HOST_LATENESS derives for a Python thread on a 2-core machine with one core busy (measured with
+    `stress-ng --cpu 1`: up to 7 ms): no allowance is made for it, a suspension fails the test as a simulator
+    stall. (On a CB3 the host may be 2 cycles late before the program extrapolates and 2 + 3 before it holds:
+    16 and 40 ms.)"""
+    gap = _suspension(c, since, until)
+    assert gap <= 1e-9, (f"simulator stall: the simulated controller suspended the program for {gap * 1e3:.0f} "
+                         f"ms (its control thread more than {STALL_FRAMES} frames late); " + _stalls(c))
+    past = _extrapolated_cycles(c, since, until)
+    horizon = robot.program.extrapolated
+    assert past <= horizon, (f"the program held a target: it took one {past} cycles past its newest answer's "
+                             f"last setpoint, its extrapolation covers {horizon} "
+                             f"({horizon * robot.config.period * 1e3:g} ms ≥ HOST_LATENESS "
+                             f"{ur_script.HOST_LATENESS * 1e3:g} ms); host {robot.stats}")
+
+
+def _servoj_l1_gain(cfg: URConfig) -> tuple[float, float]:
+    """servoj's model x'' + gain·τ·x' + gain·x = gain·q as a filter of a target error e(t): the largest position
+    error it makes per unit of max|e| (the L1 norm of its impulse response h, (1 + r)/(1 − r) with
+    r = exp(−πζ/√(1 − ζ²)) the overshoot, ζ = τ·√gain/2: 1.27 at the defaults), and the largest speed error
+    per unit of ∫|e| dt (max|h'| ≤ gain/√(1 − ζ²): 1.21·gain)."""
+    zeta = cfg.lookahead_time * math.sqrt(cfg.servo_gain) / 2
+    r = math.exp(-math.pi * zeta / math.sqrt(1 - zeta**2))
+    return (1 + r) / (1 - r), cfg.servo_gain / math.sqrt(1 - zeta**2)
+
+
+def _extrapolation_error(program: ur_script.FollowProgram, a_peak: float) -> tuple[float, float]:
+    """Bounds of what the program's extrapolation can put into its targets when the host's answers are late
+    within HOST_LATENESS: k cycles of period T along the last step from the last setpoint are off the plan by
+    |f(t + kT) − f(t) − k·(f(t) − f(t − T))| ≤ ½·a·(kT)² + k·½·a·T² = ½·a·T²·k(k + 1), k ≤ E = `extrapolated`
+    (the largest target error, m), and the error summed over those cycles times T,
+    Σ ½·a·T²·k(k + 1)·T = a·T³·E(E + 1)(E + 2)/6 (m·s, the ∫|e| dt that drives a speed error)."""
+    e, t = program.extrapolated, program.period
+    return a_peak * t**2 * e * (e + 1) / 2, a_peak * t**3 * e * (e + 1) * (e + 2) / 6
 
 
 def _max_servo_deviation(c: SimulatedURController, since: float) -> float:
@@ -590,22 +647,21 @@ def _track_move_down(controller: SimulatedURController, robot: URRobot, d: float
     # the arm with gain·(target − z − τ·ż), so z follows the plan τ late (lead_time 0) off by the forced
     # response e ≈ z̈·(1/gain − τ²/2) − τ³/6·z⃛ (0.14 + 0.05 mm here); the driver reads cycle times up to
     # LINK_LATENCY late, so its setpoints are up to v·LINK_LATENCY ahead (0.094 mm).
-    # When this shared machine stalls the threads, the program may hold a target (answers 3+ cycles late,
-    # each held cycle v·T off the plan) or not run (the simulator extrapolates the target linearly, off by
-    # ½·a·s² over a suspension s): `_stall_allowance` reads both from the logs (zero in a quiet run).
-    held, gap = _stall_allowance(controller, start, start + T, cfg.period)
-    tol = (a_peak * lag.acceleration_gain + j_peak * tau**3 / 6 + v_peak * LINK_LATENCY
-           + v_peak * cfg.period * held + a_peak * gap**2 / 2)
+    # A host up to HOST_LATENESS late makes the program extrapolate up to E cycles (`_extrapolation_error`):
+    # targets off by ≤ ½·a·T²·E(E + 1) (0.069 mm), which servoj passes on at most its L1 gain (1.27) times
+    # (0.088 mm). Asserted first: it never held a target, the simulator never suspended it.
+    _check_program_timing(controller, robot, start, start + T)
+    l1_gain, speed_gain = _servoj_l1_gain(cfg)
+    e_max, e_integral = _extrapolation_error(robot.program, a_peak)
+    tol = a_peak * lag.acceleration_gain + j_peak * tau**3 / 6 + v_peak * LINK_LATENCY + l1_gain * e_max
     err = np.abs(z - plan[:, 0])
     print(f"\n{d * 1e3:g} mm in {T:g} s: max |z - z_plan(t - {lag.delay * 1e3:g} ms)| {err.max() * 1e3:.3f} mm "
-          f"(tolerance {tol * 1e3:.3f} mm; {held} held cycles, {gap * 1e3:.0f} ms suspended); peak speed "
-          f"{-vz.min() * 1e3:.2f} mm/s (plan {v_peak * 1e3:.2f}); {len(arm)} cycles")
+          f"(tolerance {tol * 1e3:.3f} mm; up to {_extrapolated_cycles(controller, start, start + T)} cycles "
+          f"extrapolated); peak speed {-vz.min() * 1e3:.2f} mm/s (plan {v_peak * 1e3:.2f}); {len(arm)} cycles")
     assert err.max() <= tol, _stalls(controller)
     # the speed is the delayed plan's but for the derivative of that error: ≤ max|jerk|·|1/gain − τ²/2|
-    # + max|snap|·τ³/6 (1.8 + 0.4 mm/s); a held cycle's target error v·T for T pushes gain·v·T² (1.5 mm/s),
-    # a suspension's a·s
-    v_tol = (j_peak * lag.acceleration_gain + snap_peak * tau**3 / 6 + gain * v_peak * cfg.period**2 * held
-             + a_peak * gap)
+    # + max|snap|·τ³/6 (1.8 + 0.4 mm/s), and the extrapolation's: ≤ max|h'|·∫|e| dt (0.56 mm/s)
+    v_tol = j_peak * lag.acceleration_gain + snap_peak * tau**3 / 6 + speed_gain * e_integral
     assert -vz.min() == pytest.approx(v_peak, abs=v_tol), _stalls(controller)
     # straight down: x, y and the orientation stayed at the reference the driver took from the first sample
     # at connect, a reported pose (within 6σ of the noise on it)
@@ -693,16 +749,16 @@ def test_rotation_10deg_about_the_grasp_axis(controller, robot):
     snap_peak = 360 * theta / T**4
     # as for the linear move: the plan delayed by servoj's lag, off by ≤ max|α|·|1/gain − τ²/2| + max|jerk|·τ³/6,
     # setpoints ahead by ≤ ω·LINK_LATENCY
-    # and what the simulator's stalls did to the program (`_track_move_down`)
-    held, gap = _stall_allowance(controller, start, start + T, cfg.period)
-    tol = (alpha_peak * lag.acceleration_gain + j_peak * tau**3 / 6 + w_peak * LINK_LATENCY
-           + w_peak * cfg.period * held + alpha_peak * gap**2 / 2)
+    # and the extrapolation of a host up to HOST_LATENESS late, through servoj (`_track_move_down`)
+    _check_program_timing(controller, robot, start, start + T)
+    l1_gain, speed_gain = _servoj_l1_gain(cfg)
+    e_max, e_integral = _extrapolation_error(robot.program, alpha_peak)
+    tol = alpha_peak * lag.acceleration_gain + j_peak * tau**3 / 6 + w_peak * LINK_LATENCY + l1_gain * e_max
     err = np.abs(ang - plan)
     print(f"\n10° in 0.5 s: max |φ - φ_plan(t - {lag.delay * 1e3:g} ms)| {math.degrees(err.max()):.3f}° (tolerance "
           f"{math.degrees(tol):.3f}°), peak rate {rate.max():.4f} rad/s (plan {w_peak:.4f})")
     assert err.max() <= tol, _stalls(controller)
-    w_tol = (j_peak * lag.acceleration_gain + snap_peak * tau**3 / 6 + gain * w_peak * cfg.period**2 * held
-             + alpha_peak * gap)
+    w_tol = j_peak * lag.acceleration_gain + snap_peak * tau**3 / 6 + speed_gain * e_integral
     assert rate.max() == pytest.approx(w_peak, abs=w_tol), _stalls(controller)
     turn = _max_servo_turn(controller, start - 0.05)
     print(f"max servoj target - arm {math.degrees(turn):.2f}° (limit {math.degrees(cfg.max_deviation_rad):g}°)")
@@ -865,33 +921,40 @@ def test_paper_moves_stay_within_the_deviation_limit_under_servoj_lag(controller
     d_fast = cfg.max_speed * t_fast / (1.02 * MINJERK_PEAK_SPEED)
     t_turn = 1.02 * shape * cfg.max_angular_speed / cfg.max_angular_acceleration
     th_turn = cfg.max_angular_speed * t_turn / (1.02 * MINJERK_PEAK_SPEED)
-    moves = [("linear exploration", lambda: robot.linear_exploration(), 0.010 / 0.8, 0.0),
-             ("rotational exploration", lambda: robot.rotational_exploration(), 0.0, math.radians(10) / 0.5),
-             ("lift 50 mm in 1 s", lambda: robot.move((0.0, 0.0, 0.05), 1.0), 0.05 / 1.0, 0.0),
-             ("hinge 45° in 2 s", lambda: robot.rotate(math.radians(45), 2.0), 0.0, math.radians(45) / 2.0),
+    moves = [("linear exploration", lambda: robot.linear_exploration(), 0.010, 0.0, 0.8),
+             ("rotational exploration", lambda: robot.rotational_exploration(), 0.0, math.radians(10), 0.5),
+             ("lift 50 mm in 1 s", lambda: robot.move((0.0, 0.0, 0.05), 1.0), 0.05, 0.0, 1.0),
+             ("hinge 45° in 2 s", lambda: robot.rotate(math.radians(45), 2.0), 0.0, math.radians(45), 2.0),
              (f"fastest move {d_fast * 1e3:.0f} mm in {t_fast:.2f} s", lambda: robot.move((0.0, 0.0, -d_fast), t_fast),
-              d_fast / t_fast, 0.0),
+              d_fast, 0.0, t_fast),
              (f"fastest turn {math.degrees(th_turn):.0f}° in {t_turn:.2f} s",
-              lambda: robot.rotate(-th_turn, t_turn), 0.0, th_turn / t_turn)]
+              lambda: robot.rotate(-th_turn, t_turn), 0.0, th_turn, t_turn)]
+    l1_gain, _ = _servoj_l1_gain(cfg)
     time.sleep(0.1)
-    for name, move, mean_speed, mean_rate in moves:
+    for name, move, distance, angle, duration in moves:
         since = time.monotonic()
         move()
         # until the lagging arm has settled (e^(−ζω·0.45 s) = 0.4 %), so the next move starts from rest
         time.sleep(max(0.0, robot.busy_until() - time.monotonic()) + 0.5)
+        until = time.monotonic()
         dev, turn = _max_servo_deviation(controller, since), _max_servo_turn(controller, since)
-        v_peak, w_peak = MINJERK_PEAK_SPEED * mean_speed, MINJERK_PEAK_SPEED * mean_rate
+        v_peak, w_peak = MINJERK_PEAK_SPEED * distance / duration, MINJERK_PEAK_SPEED * angle / duration
+        a_peak = MINJERK_PEAK_ACCELERATION * distance / duration**2
+        alpha_peak = MINJERK_PEAK_ACCELERATION * angle / duration**2
         print(f"\n{name}: max |target - arm| {dev * 1e3:.2f} mm, {math.degrees(turn):.2f}° (peak speed × τ: "
               f"{v_peak * tau * 1e3:.2f} mm, {math.degrees(w_peak * tau):.2f}°)")
         assert controller.output_register(ur_script.STATUS_REGISTER) == ur_script.STATUS_FOLLOWING, name
         assert dev < cfg.max_deviation_m and turn < cfg.max_deviation_rad, name
         # the lag is what the model says: the peak speed's worth of lookahead time (and of the host's link
-        # latency), the transients within 15 % (ζ = 0.56), and a cycle's step per target the program held
-        # when this machine stalled the threads (`_stall_allowance`)
-        held, gap = _stall_allowance(controller, since, time.monotonic(), cfg.period)
-        slack = 1.15 * (tau + LINK_LATENCY) + (held + 1) * cfg.period + gap
-        assert dev <= v_peak * slack + 6 * POSE_NOISE + 1e-4, (name, held, gap)
-        assert turn <= w_peak * slack + 6 * POSE_NOISE + 1e-4, (name, held, gap)
+        # latency), the transients within 15 % (ζ = 0.56), and one cycle's step (a frame's target moves the arm
+        # from the next frame on); and the extrapolation of a host up to HOST_LATENESS late: a target off the
+        # plan by ≤ e (`_extrapolation_error`), the arm pulled after it by ≤ its L1 gain × e, (1 + 1.27)·e in
+        # all (≤ 1.3 mm on the fastest move). Asserted first: no target held, no simulator suspension.
+        _check_program_timing(controller, robot, since, until)
+        slack = 1.15 * (tau + LINK_LATENCY) + cfg.period
+        dev_e, turn_e = (_extrapolation_error(robot.program, a)[0] for a in (a_peak, alpha_peak))
+        assert dev <= v_peak * slack + (1 + l1_gain) * dev_e + 6 * POSE_NOISE + 1e-4, name
+        assert turn <= w_peak * slack + (1 + l1_gain) * turn_e + 6 * POSE_NOISE + 1e-4, name
     assert robot.fault is None
 
 
@@ -1357,7 +1420,7 @@ def test_sim_serve_plant_serves_the_arm_at_the_ports_asked_for(generation, softw
 def test_a_host_late_past_its_setpoints_is_covered_along_the_last_step_then_held(controller, robot):
     """The host's answers stop mid-move (lost, for fewer cycles than the watchdog): the program takes the
     cycles its newest answer planned (N … N + 3), then goes on along that answer's last step for
-    ur_script.EXTRAPOLATED cycles, then holds. Holding at once made servoj brake the arm at gain × lookahead
+    `FollowProgram.extrapolated` cycles, then holds. Holding at once made servoj brake the arm at gain × lookahead
     × v (25 m/s² per m/s): a jerk a held object slips under."""
     from slipgrip.devices import ur_script
 
@@ -1377,10 +1440,16 @@ def test_a_host_late_past_its_setpoints_is_covered_along_the_last_step_then_held
     first_hold = int(np.argmin(moving[2:])) + 2
     assert not moving[first_hold], "the target never stopped while no answer came"
     advanced = first_hold - 2  # cycles after the drop that still moved
-    covered = ur_script.SETPOINTS - 1 + ur_script.EXTRAPOLATED  # N + 1 … N + 3, then the extrapolated cycles
+    covered = ur_script.SETPOINTS - 1 + robot.program.extrapolated  # N + 1 … N + 3, then the extrapolated cycles
     assert covered - 1 <= advanced <= covered + 1  # the drop falls somewhere in a cycle
-    last = steps[first_hold - ur_script.EXTRAPOLATED - 1:first_hold]
+    last = steps[first_hold - robot.program.extrapolated - 1:first_hold]
     assert last == pytest.approx(np.full(len(last), last[0]), rel=1e-6)  # along one step
+    # and the tracking tests' check of that from the logs sees it: 10 cycles (or more: the sleep may be
+    # late) without an answer go past the horizon (a prompt answer is read as pose 1: 10 + 1 − 3 = 8 > 3)
+    past = _extrapolated_cycles(controller, t_drop - 2 * period, controller.host_time(calls[-1].timestamp))
+    assert past > robot.program.extrapolated
+    with pytest.raises(AssertionError, match="the program held a target"):
+        _check_program_timing(controller, robot, t_drop - 2 * period, controller.host_time(calls[-1].timestamp))
     assert robot.fault is None and controller.program_running
 
 

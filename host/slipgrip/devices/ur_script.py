@@ -21,9 +21,10 @@ the robot must be in Remote Control mode for that). It then runs on the controll
   the cycle's end. Choosing by cycle number, an
   answer that arrives a cycle later than the host could know (its package crossed a cycle boundary on the
   way) neither repeats a target nor skips one: up to two late answers in a row cost nothing; after that it
-  goes on along the last target's step for up to `EXTRAPOLATED` cycles (a target that stopped would make
-  servoj brake the arm hard, a jerk a held object may slip under), then holds. It stops the arm with
-  ``stopl(stop_acceleration)``
+  goes on along the last target's step for up to `FollowProgram.extrapolated` cycles (a target that stopped
+  would make servoj brake the arm hard, a jerk a held object may slip under), then holds. That horizon covers
+  the host's specified lateness `HOST_LATENESS` in every configuration (at least `EXTRAPOLATED` cycles). It
+  stops the arm with ``stopl(stop_acceleration)``
   and ends when the counter has not changed for more than ``watchdog`` s (the host went silent), when the
   target jumps by more than ``max_step_m``/``max_step_rad`` in one cycle (garbage in the registers, stale
   setpoints from an earlier session), or when it is more than ``max_deviation_m``/``max_deviation_rad``
@@ -39,7 +40,15 @@ from dataclasses import dataclass, fields
 
 POSE_REGISTER = 24      # input_double_register_24..29: target pose for program cycle N, then
 SETPOINTS = 4           # the targets for cycles N + 1..N + 3 in 30..35, 36..41, 42..47
-EXTRAPOLATED = 3        # cycles past the last target the program goes on along its last step before holding
+EXTRAPOLATED = 3        # at least this many cycles past the last target the program goes on along its last step
+#: the latest the host's answer to a sample may arrive after the cycle it was due in (s), which the program's
+#: extrapolation must cover without holding a target: the driver answers in its receive thread as the sample
+#: arrives (`ur_rtde.URRobot._on_sample`); on a 2-core machine with the other core busy that thread waits up
+#: to one scheduler slice to run (CFS: 0.75 ms × (1 + log2 of 2 CPUs) = 1.5 ms), up to the interpreter's
+#: switch interval for the GIL (Python's default 5 ms; URRobot lowers it to 0.5 ms while following, so this
+#: holds whatever the process set), and one slice more if the GIL's holder is itself preempted:
+#: 2 × 1.5 + 5 = 8 ms. (The later setpoints N + 2, N + 3 of an answer cover its crossing a cycle boundary.)
+HOST_LATENESS = 0.008
 WATCHDOG_REGISTER = 24  # input_int_register_24: setpoint counter
 FIRST_CYCLE_REGISTER = 25  # input_int_register_25: N, the program cycle of the first target
 STATUS_REGISTER = 24    # output_int_register_24: program status
@@ -102,6 +111,13 @@ class FollowProgram:
             raise ValueError(f"servoj gain must be in [100, 2000], got {self.gain}")
 
     @property
+    def extrapolated(self) -> int:
+        """Cycles past the newest answer's last target the program goes on along its last step before it holds:
+        enough cycles of `period` to cover HOST_LATENESS (e-Series at 500 Hz: ⌈8 / 2⌉ = 4), at least
+        EXTRAPOLATED (CB3: 3 × 8 ms)."""
+        return max(EXTRAPOLATED, math.ceil(HOST_LATENESS / self.period - 1e-9))
+
+    @property
     def substeps(self) -> int:
         """Controller steps per program cycle: servoj calls per setpoint."""
         return round(self.period / self.steptime)
@@ -113,10 +129,10 @@ class FollowProgram:
         choose = "\n".join(f"    {'if' if n == 0 else 'elif'} n {'<=' if n == 0 else '=='} {n}:\n"
                            f"      return {poses[n]}" for n in range(SETPOINTS - 1))
         # past the newest answer's last target: on along its last step (pose3 ∘ (pose2⁻¹ ∘ pose3) per cycle) for
-        # up to EXTRAPOLATED cycles, then held there; holding at once would brake the arm hard (servoj servos
+        # up to `extrapolated` cycles, then held there; holding at once would brake the arm hard (servoj servos
         # to a target that stopped: gain × lookahead_time × velocity, 25 m/s² per m/s at the defaults)
         choose += (f"\n    end\n    local last = {poses[-1]}\n    local step = pose_trans(pose_inv({poses[-2]}), last)"
-                   f"\n    local k = {SETPOINTS - 1}\n    while k < n and k < {SETPOINTS - 1 + EXTRAPOLATED}:"
+                   f"\n    local k = {SETPOINTS - 1}\n    while k < n and k < {SETPOINTS - 1 + self.extrapolated}:"
                    f"\n      last = pose_trans(last, step)\n      k = k + 1\n    end\n    return last")
         w, s, n, c = WATCHDOG_REGISTER, STATUS_REGISTER, FIRST_CYCLE_REGISTER, CYCLE_REGISTER
         consts = "\n".join(f"  SG_{f.name.upper()} = {getattr(self, f.name)!r}" for f in fields(self))
