@@ -3,7 +3,7 @@ import os
 import numpy as np
 
 from contact_bounds import (MU_SPREAD, R_SPREAD, RT_MU_SPREAD, RT_R_SPREAD,  # noqa: F401 - the tests' names
-                            check_contact_estimate, contact_truth, stribeck_radius_bias)
+                            check_contact_estimate, check_finger_mu_c, contact_truth, stribeck_radius_bias)
 from hypothesis import HealthCheck, settings
 
 settings.register_profile("default", max_examples=200, deadline=None,

@@ -51,6 +51,15 @@ MU_SPREAD, R_SPREAD = 0.004, 0.007
 RT_MU_SPREAD, RT_R_SPREAD = 0.008, 0.015
 
 
+def check_finger_mu_c(mu_c: float, name: str, spread: float = MU_SPREAD * math.sqrt(2)) -> None:
+    """Asserts one finger's Alg. 1 μ_c against the plant's μ_c of preset `name` with check_contact_estimate's
+    band for μ_c; one finger's spread is √2 that of the two fingers' mean (their F/T and velocity noise is
+    independent)."""
+    f = contact_truth(name)
+    mu_rise = (f.mu_s - f.mu_c) * math.exp(-((2e-3 / f.v_s) ** f.gamma)) / f.mu_c
+    assert -4 * spread <= mu_c / f.mu_c - 1 <= mu_rise + 4 * spread, (name, mu_c, f.mu_c)
+
+
 def check_contact_estimate(mu_c: float, r: float, name: str, mu_spread: float = MU_SPREAD,
                            r_spread: float = R_SPREAD) -> None:
     """Asserts a session's contact estimate (μ_c, r in m) against the plant's contact of preset `name`, each

@@ -1,7 +1,7 @@
 """The paper's estimation procedure end to end on the plant: the exploration moves of the simulated arm,
 the object against the table, both F/T sensors and both velocity-sensor firmwares, Alg. 1 and Alg. 2."""
 import pytest
-from conftest import contact_truth, stribeck_radius_bias
+from conftest import check_finger_mu_c, contact_truth, stribeck_radius_bias
 
 from slipgrip._core import ffi, lib
 from slipgrip.experiments import estimation
@@ -23,7 +23,7 @@ def test_linear_exploration_estimates_the_objects_friction(plants, name):
     for finger in (0, 1):
         est = estimation.estimate_linear(log, finger)
         print(name, finger, est)
-        assert est.mu_c == pytest.approx(f.mu_c, rel=0.15)
+        check_finger_mu_c(est.mu_c, name)  # the Stribeck rise left at v_min above, 4σ either side
         assert f.mu_c * 0.95 <= est.mu_s <= f.mu_s * 1.15
         assert est.mu_v == pytest.approx(f.mu_v, abs=0.5)
         assert est.n_sliding >= 20

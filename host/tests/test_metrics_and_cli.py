@@ -5,6 +5,7 @@ import re
 
 import numpy as np
 import pytest
+from conftest import check_finger_mu_c
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -128,6 +129,6 @@ def test_estimation_experiment_json(tmp_path, capsys):
     data = json.loads(path.read_text())
     e = data["summary"]["case"]
     assert e["failed"] == 0
-    assert e["finger1"]["mu_c"]["mean"] == pytest.approx(0.495, rel=0.05)
+    check_finger_mu_c(e["finger1"]["mu_c"]["mean"], "case")  # against the plant's μ_c, not a number seen once
     assert e["finger1"]["mu_c"]["paper_mean"] == 0.511
     assert main(["experiment", "estimation", "--object", "sponge"]) == 2  # no estimate in the paper
