@@ -209,21 +209,15 @@ sg_status_t sg_servo_set_law(sg_servo_t *self, const sg_slip_law_t *law)
     if (self == NULL || law == NULL) { return SG_ERR_NULL; }
     if (law->kind > SG_SLIP_HINGE) { return SG_ERR_RANGE; }
     lock(self);
-    sg_slip_law_t *l = &self->law;
-    l->kind = law->kind;
-    l->hold = law->hold;
-    l->linear = law->linear;
-    l->rotate = law->rotate;
-    l->hinge = law->hinge;
-    l->f_min = law->f_min;
-    l->idle_since_us = self->now_us;
-    const double f_d = sg_slip_law_f_d(l);
+    self->law.law = *law;
+    self->law.idle_since_us = self->now_us;
+    const double f_d = sg_slip_law_f_d(law);
     if (self->mode == SG_SERVO_FORCE && isfinite(f_d)) { self->f_d_request = (float)f_d; }
     unlock(self);
     return SG_OK;
 }
 
-void sg_servo_get_law(sg_servo_t *self, sg_slip_law_t *out)
+void sg_servo_get_law(sg_servo_t *self, sg_servo_law_t *out)
 {
     if (self == NULL || out == NULL) { return; }
     lock(self);
@@ -234,81 +228,84 @@ void sg_servo_get_law(sg_servo_t *self, sg_slip_law_t *out)
 static const uint32_t VEL_STALE[SG_SERVO_BOXES] = {SG_SUP_VEL1_STALE, SG_SUP_VEL2_STALE};
 static const uint64_t IDLE_HOLD_US = 10000u;  // a hold with no finger's velocity steps this often
 
+/// Fingers (bit k) whose board the supervisor found silent at the last tick.
+static uint8_t stale_fingers(const sg_servo_t *self)
+{
+    return (uint8_t)(((self->flags & VEL_STALE[0]) ? 1u : 0u) | ((self->flags & VEL_STALE[1]) ? 2u : 0u));
+}
+
+/// Fingers (bit k) whose newest window waiting for its pair used fewer than two chips.
+static uint8_t invalid_fingers(const sg_servo_law_t *l)
+{
+    return (uint8_t)(((l->pending[0] > 0 && !l->pending_valid[0]) ? 1u : 0u) |
+                     ((l->pending[1] > 0 && !l->pending_valid[1]) ? 2u : 0u));
+}
+
+/// Signed average in {M} of a triple in {S1} and one in {S2} (its mirror image: (a, b, c) → (a, −b, −c)).
+static void to_middle(const double a[3], const double b[3], double out[3])
+{
+    out[0] = 0.5 * (a[0] + b[0]);
+    out[1] = 0.5 * (a[1] - b[1]);
+    out[2] = 0.5 * (a[2] - b[2]);
+}
+
 /// The law becomes a hold from f_d (N), the event recorded.
 static void law_to_hold(sg_servo_t *self, uint8_t event, uint8_t fingers, double f_d, uint64_t now_us)
 {
-    sg_slip_law_t *l = &self->law;
+    sg_servo_law_t *l = &self->law;
     l->event = event;
-    l->event_from = l->kind;
+    l->event_from = l->law.kind;
     l->event_finger = fingers;
     l->event_us = now_us;
     l->event_flags = self->flags;
-    sg_avoid_init(&l->hold, &l->hold.cfg, l->hold.contact, f_d);
-    l->event_f_d = l->hold.f_d;
+    sg_avoid_init(&l->law.hold, &l->law.hold.cfg, l->law.hold.contact, f_d);
+    l->event_f_d = l->law.hold.f_d;
     l->events++;
-    l->kind = SG_SLIP_HOLD;
+    l->law.kind = SG_SLIP_HOLD;
     l->idle_since_us = now_us;
-    if (self->mode == SG_SERVO_FORCE) { self->f_d_request = (float)l->hold.f_d; }
+    if (self->mode == SG_SERVO_FORCE) { self->f_d_request = (float)l->law.hold.f_d; }
 }
 
 /// Any law but the hold falls back to one on no trustworthy F/T, a silent board or an invalid window.
 static void law_check(sg_servo_t *self, uint64_t now_us)
 {
-    sg_slip_law_t *l = &self->law;
-    if (l->kind == SG_SLIP_NONE || l->kind == SG_SLIP_HOLD) { return; }
-    uint8_t stale = 0, invalid = 0;
-    for (uint32_t k = 0; k < SG_SERVO_BOXES; k++) {
-        if (self->flags & VEL_STALE[k]) { stale |= (uint8_t)(1u << k); }
-        if (l->pending[k] > 0 && !l->pending_valid[k]) { invalid |= (uint8_t)(1u << k); }
-    }
-    const double f_d = fmax((double)self->f_d_request, l->f_min);
+    sg_servo_law_t *l = &self->law;
+    if (l->law.kind == SG_SLIP_NONE || l->law.kind == SG_SLIP_HOLD) { return; }
+    const uint8_t stale = stale_fingers(self), invalid = invalid_fingers(l);
+    const double f_d = fmax((double)self->f_d_request, l->law.f_min);
     if (self->flags & SG_SUP_OPEN_LOOP) {
-        law_to_hold(self, SG_SLIP_EVENT_FT_STALE, 0, f_d, now_us);
+        law_to_hold(self, SG_LAW_EVENT_FT_STALE, 0, f_d, now_us);
     } else if (stale) {
-        law_to_hold(self, SG_SLIP_EVENT_VEL_STALE, stale, f_d, now_us);
+        law_to_hold(self, SG_LAW_EVENT_VEL_STALE, stale, f_d, now_us);
     } else if (invalid) {
-        law_to_hold(self, SG_SLIP_EVENT_VEL_INVALID, invalid, f_d, now_us);
+        law_to_hold(self, SG_LAW_EVENT_VEL_INVALID, invalid, f_d, now_us);
     }
 }
 
-/// One step of the law on finger velocities v (in {S_k}) of the fingers in `fingers` (bit k), dt s.
-static void law_step(sg_servo_t *self, uint8_t fingers, const double v[SG_SERVO_BOXES][3], double dt,
-                     uint64_t now_us, uint64_t newest_us)
+/// One step of the law on the slip vm in {M} from the fingers in `fingers` (bit k), dt s.
+static void law_step(sg_servo_t *self, uint8_t fingers, const double vm[3], double dt, uint64_t now_us)
 {
-    sg_slip_law_t *l = &self->law;
-    double w[SG_SERVO_BOXES][3];
+    sg_servo_law_t *l = &self->law;
+    double w[SG_SERVO_BOXES][3], f[3];
     for (uint32_t k = 0; k < SG_SERVO_BOXES; k++) {  // (F_x, F_y, T_z), tare removed, as the tick records them
         w[k][0] = (double)(self->box[k].wrench[0] - self->tare[k][0]);
         w[k][1] = (double)(self->box[k].wrench[1] - self->tare[k][1]);
         w[k][2] = (double)(self->box[k].wrench[5] - self->tare[k][5]);
     }
-    // signed averages in {M}: {S2} is its mirror image, (a, b, c) → (a, −b, −c)
-    const double f[3] = {0.5 * (w[0][0] + w[1][0]), 0.5 * (w[0][1] - w[1][1]), 0.5 * (w[0][2] - w[1][2])};
-    double vm[3] = {0.0, 0.0, 0.0};
-    if (fingers == 3u) {
-        vm[0] = 0.5 * (v[0][0] + v[1][0]);
-        vm[1] = 0.5 * (v[0][1] - v[1][1]);
-        vm[2] = 0.5 * (v[0][2] - v[1][2]);
-    } else if (fingers == 1u) {
-        vm[0] = v[0][0], vm[1] = v[0][1], vm[2] = v[0][2];
-    } else if (fingers == 2u) {
-        vm[0] = v[1][0], vm[1] = -v[1][1], vm[2] = -v[1][2];
-    }
-    double f_d = NAN;
-    switch (l->kind) {
-    case SG_SLIP_HOLD: f_d = sg_avoid_step(&l->hold, f, vm); break;
-    case SG_SLIP_LINEAR: f_d = sg_linear_slip_step(&l->linear, f, vm, dt); break;
-    case SG_SLIP_ROTATE: f_d = sg_rotational_slip_step(&l->rotate, f, vm, dt); break;
-    case SG_SLIP_HINGE: f_d = sg_hinge_step(&l->hinge, f, vm); break;
+    to_middle(w[0], w[1], f);
+    double f_d;
+    switch (l->law.kind) {
+    case SG_SLIP_HOLD: f_d = sg_avoid_step(&l->law.hold, f, vm); break;
+    case SG_SLIP_LINEAR: f_d = sg_linear_slip_step(&l->law.linear, f, vm, dt); break;
+    case SG_SLIP_ROTATE: f_d = sg_rotational_slip_step(&l->law.rotate, f, vm, dt); break;
+    case SG_SLIP_HINGE: f_d = sg_hinge_step(&l->law.hinge, f, vm); break;
     default: return;
     }
     l->steps++;
     if (fingers == 3u) { l->pairs++; }
-    l->step_us = now_us;
-    l->step_window_us = newest_us;
     if (self->mode == SG_SERVO_FORCE && isfinite(f_d)) { self->f_d_request = (float)f_d; }
-    if ((l->kind == SG_SLIP_LINEAR && l->linear.done) || (l->kind == SG_SLIP_ROTATE && l->rotate.done)) {
-        law_to_hold(self, SG_SLIP_EVENT_DONE, 0, f_d, now_us);
+    if ((l->law.kind == SG_SLIP_LINEAR && l->law.linear.done) || (l->law.kind == SG_SLIP_ROTATE && l->law.rotate.done)) {
+        law_to_hold(self, SG_LAW_EVENT_DONE, 0, f_d, now_us);
     }
 }
 
@@ -316,16 +313,12 @@ static void law_step(sg_servo_t *self, uint8_t fingers, const double v[SG_SERVO_
 /// pairing for every law, so windows never pile up).
 static void law_try_step(sg_servo_t *self, uint64_t now_us)
 {
-    sg_slip_law_t *l = &self->law;
-    law_check(self, now_us);
-    uint8_t out = 0;
+    sg_servo_law_t *l = &self->law;
+    const uint8_t fingers = (uint8_t)(~(stale_fingers(self) | invalid_fingers(l)) & 3u);
     for (uint32_t k = 0; k < SG_SERVO_BOXES; k++) {
-        if ((self->flags & VEL_STALE[k]) || (l->pending[k] > 0 && !l->pending_valid[k])) { out |= (uint8_t)(1u << k); }
-        if (!(out & (1u << k)) && l->pending[k] == 0) { return; }  // a working finger's window is still to come
+        if ((fingers & (1u << k)) && l->pending[k] == 0) { return; }  // a working finger's window is still to come
     }
-    const uint8_t fingers = (uint8_t)(~out & 3u);
     double v[SG_SERVO_BOXES][3] = {{0.0}}, dt = 0.0;
-    uint64_t newest = 0;
     for (uint32_t k = 0; k < SG_SERVO_BOXES; k++) {
         if (!(fingers & (1u << k))) { continue; }
         const double d = l->pending_dt[k];
@@ -333,26 +326,33 @@ static void law_try_step(sg_servo_t *self, uint64_t now_us)
             v[k][a] = d > 0.0 ? l->pending_vdt[k][a] / d : (double)self->last_window[k].v[a];
         }
         dt += fingers == 3u ? 0.5 * d : d;
-        if (l->pending_arrival[k] > newest) { newest = l->pending_arrival[k]; }
     }
     memset(l->pending_vdt, 0, sizeof l->pending_vdt);  // what a finger that gives no velocity sent is not used
     memset(l->pending_dt, 0, sizeof l->pending_dt);
     memset(l->pending, 0, sizeof l->pending);
     // only a hold goes on with one finger, or with none (no slip term: the load term still holds the object)
-    if (fingers != 3u && l->kind != SG_SLIP_HOLD) { return; }
+    if (fingers != 3u && l->law.kind != SG_SLIP_HOLD) { return; }
+    double vm[3] = {0.0, 0.0, 0.0};
+    if (fingers == 3u) {
+        to_middle(v[0], v[1], vm);
+    } else if (fingers == 1u) {  // one finger stands for v̄ (a rigid object slips alike at both pads)
+        memcpy(vm, v[0], sizeof vm);
+    } else if (fingers == 2u) {  // {S2} mirrored into {M}
+        vm[0] = v[1][0], vm[1] = -v[1][1], vm[2] = -v[1][2];
+    }
     l->idle_since_us = now_us;
-    law_step(self, fingers, v, dt, now_us, newest);
+    law_step(self, fingers, vm, dt, now_us);
 }
 
-/// A velocity window of finger k arrived: wait for its pair, or step.
+/// A velocity window of finger k arrived: the fallbacks, then wait for its pair or step.
 static void law_on_window(sg_servo_t *self, uint32_t k, const sg_servo_window_t *w)
 {
-    sg_slip_law_t *l = &self->law;
+    sg_servo_law_t *l = &self->law;
     for (int a = 0; a < 3; a++) { l->pending_vdt[k][a] += (double)w->v[a] * (double)w->dt; }
     l->pending_dt[k] += (double)w->dt;
     l->pending[k]++;
     l->pending_valid[k] = (uint8_t)(w->used_mask != 0u);
-    l->pending_arrival[k] = w->arrival_us;
+    law_check(self, w->arrival_us);
     law_try_step(self, w->arrival_us);
 }
 
@@ -360,15 +360,14 @@ static void law_on_window(sg_servo_t *self, uint32_t k, const sg_servo_window_t 
 /// a hold with no finger's velocity stepped every 10 ms.
 static void law_on_tick(sg_servo_t *self, uint64_t now_us)
 {
-    sg_slip_law_t *l = &self->law;
-    if (l->kind == SG_SLIP_NONE) { return; }
+    sg_servo_law_t *l = &self->law;
+    if (l->law.kind == SG_SLIP_NONE) { return; }
     law_check(self, now_us);
     if (l->pending[0] > 0 || l->pending[1] > 0) { law_try_step(self, now_us); }
-    const uint32_t both = SG_SUP_VEL1_STALE | SG_SUP_VEL2_STALE;
-    if (l->kind == SG_SLIP_HOLD && (self->flags & both) == both && now_us - l->idle_since_us >= IDLE_HOLD_US) {
-        const double none[SG_SERVO_BOXES][3] = {{0.0}};
+    if (l->law.kind == SG_SLIP_HOLD && stale_fingers(self) == 3u && now_us - l->idle_since_us >= IDLE_HOLD_US) {
+        const double none[3] = {0.0, 0.0, 0.0};
         l->idle_since_us = now_us;
-        law_step(self, 0u, none, 0.0, now_us, 0u);
+        law_step(self, 0u, none, 0.0, now_us);
     }
 }
 

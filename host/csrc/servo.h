@@ -107,6 +107,35 @@ void sg_supervisor_default_config(sg_supervisor_config_t *cfg);
 void sg_supervisor_step(const sg_supervisor_config_t *cfg, const sg_supervisor_input_t *in,
                         sg_supervisor_output_t *out);
 
+/// Why the servo changed the law on its own (sg_servo_law_t.event).
+enum sg_servo_law_event {
+    SG_LAW_EVENT_NONE = 0,
+    SG_LAW_EVENT_DONE = 1,         ///< a slide or rotation reached its end: hold
+    SG_LAW_EVENT_FT_STALE = 2,     ///< no trustworthy F/T (the supervisor's OPEN_LOOP): hold
+    SG_LAW_EVENT_VEL_STALE = 3,    ///< a finger's board silent for velocity_max_age: hold
+    SG_LAW_EVENT_VEL_INVALID = 4   ///< a finger's newest window used fewer than two chips: hold
+};
+
+/// The slip law as the servo runs it: the law (as set, then as stepped), what it counted, its newest
+/// event, and the windows waiting for their pair.
+typedef struct sg_servo_law {
+    sg_slip_law_t law;
+    uint64_t steps;                 ///< steps taken
+    uint64_t pairs;                 ///< of them, on a window of each finger
+    uint32_t events;                ///< changes the servo made (a new one when this grows)
+    uint8_t event;                  ///< sg_servo_law_event of the newest
+    uint8_t event_from;             ///< the sg_slip_kind it left
+    uint8_t event_finger;           ///< VEL_STALE / VEL_INVALID: bit k for finger k+1
+    uint32_t event_flags;           ///< the supervisor flags then (FT_STALE: which box, and why)
+    uint64_t event_us;              ///< when, µs
+    double event_f_d;               ///< N, the hold's start
+    double pending_vdt[2][3];       ///< per finger since the last step: Σ v·dt in {S_k}
+    double pending_dt[2];           ///< Σ dt, s
+    uint32_t pending[2];            ///< windows
+    uint8_t pending_valid[2];       ///< the newest one used ≥ 2 chips
+    uint64_t idle_since_us;         ///< hold with no finger: stepped every 10 ms from here
+} sg_servo_law_t;
+
 /// Servo configuration.
 typedef struct sg_servo_config {
     uint32_t period_us;              ///< loop period, µs, 500..10000 (2000: 500 Hz; 1000: 1 kHz)
@@ -259,7 +288,7 @@ typedef struct sg_servo {
     sg_servo_window_ring_t window_ring[SG_SERVO_BOXES];
     sg_servo_frame_ring_t frame_ring;
     sg_servo_tx_t tx[SG_SERVO_LINKS];
-    sg_slip_law_t law;               ///< the slip law stepped on the velocity windows (sg_servo_set_law)
+    sg_servo_law_t law;              ///< the slip law stepped on the velocity windows (sg_servo_set_law)
     struct sg_servo_rt *rt;          ///< the real-time thread, NULL in lockstep
 } sg_servo_t;
 
@@ -282,9 +311,8 @@ sg_status_t sg_servo_set_target(sg_servo_t *self, uint8_t mode, float f_d);
 /// sg_servo_set_target switches it off (set the target first). SG_ERR_NONFINITE / SG_ERR_RANGE refuse.
 sg_status_t sg_servo_set_sine(sg_servo_t *self, float amplitude, float frequency, uint64_t start_us);
 
-/// Makes `law` the slip law the servo steps: its kind, its controllers' state and f_min are copied (the
-/// counters, the last event and the windows waiting for their pair stay the servo's); in FORCE mode its
-/// f_d is the request at once. From then on, as each
+/// Makes `law` the slip law the servo steps (copied; the counters, the last event and the windows waiting
+/// for their pair stay the servo's); in FORCE mode its f_d is the request at once. From then on, as each
 /// velocity window arrives (in the real-time thread: at once, however late the caller), once both fingers
 /// sent one since the last step — or one, in a hold, when the other finger's board is silent or its newest
 /// window used fewer than two chips — the law steps on the fingers' dt-weighted mean velocity and the
@@ -296,7 +324,7 @@ sg_status_t sg_servo_set_sine(sg_servo_t *self, float amplitude, float frequency
 sg_status_t sg_servo_set_law(sg_servo_t *self, const sg_slip_law_t *law);
 
 /// A consistent copy of the law, its counters and its last event.
-void sg_servo_get_law(sg_servo_t *self, sg_slip_law_t *out);
+void sg_servo_get_law(sg_servo_t *self, sg_servo_law_t *out);
 
 /// Replaces the tare (12 values: finger 1 Fx..Tz, finger 2 Fx..Tz, N and N·m) subtracted from each wrench.
 sg_status_t sg_servo_set_tare(sg_servo_t *self, const float *tare);

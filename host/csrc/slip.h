@@ -131,41 +131,14 @@ enum sg_slip_kind {
     SG_SLIP_HINGE = 4    ///< hinge mode
 };
 
-/// Why the law last changed on its own (sg_slip_law_t.event).
-enum sg_slip_event {
-    SG_SLIP_EVENT_NONE = 0,
-    SG_SLIP_EVENT_DONE = 1,         ///< a slide or rotation reached its end: hold
-    SG_SLIP_EVENT_FT_STALE = 2,     ///< no trustworthy F/T (the supervisor's OPEN_LOOP): hold
-    SG_SLIP_EVENT_VEL_STALE = 3,    ///< a finger's board silent for velocity_max_age: hold
-    SG_SLIP_EVENT_VEL_INVALID = 4   ///< a finger's newest window used fewer than two chips: hold
-};
-
-/// The law, its fallback hold, and the pairing of windows it is stepped on.
+/// A slip law: which controller is active and the state of each (the servo steps it, servo.h).
 typedef struct sg_slip_law {
     uint8_t kind;                   ///< sg_slip_kind
-    sg_avoid_t hold;                ///< SG_SLIP_HOLD's state; its cfg is also the fallback's
+    sg_avoid_t hold;                ///< SG_SLIP_HOLD's state; its cfg is also that of a fallback hold
     sg_linear_slip_t linear;
     sg_rotational_slip_t rotate;
     sg_hinge_t hinge;
     double f_min;                   ///< N, a fallback holds at least this (SessionConfig.f_min)
-    // written by the servo:
-    uint64_t steps;                 ///< steps taken
-    uint64_t pairs;                 ///< of them, on a window of each finger
-    uint8_t event;                  ///< sg_slip_event of the newest change the servo made
-    uint8_t event_from;             ///< the sg_slip_kind it left
-    uint8_t event_finger;           ///< VEL_STALE / VEL_INVALID: bit k for finger k+1
-    uint32_t events;                ///< changes the servo made (a new one when this grows)
-    uint64_t event_us;              ///< when, µs
-    uint32_t event_flags;           ///< the supervisor flags then (FT_STALE: which box, and why)
-    double event_f_d;               ///< N, the hold's start
-    uint64_t step_us;               ///< when the newest step ran, µs
-    uint64_t step_window_us;        ///< the arrival of the newest window it used, µs
-    double pending_vdt[2][3];       ///< per finger since the last step: Σ v·dt in {S_k}
-    double pending_dt[2];           ///< Σ dt, s
-    uint32_t pending[2];            ///< windows
-    uint8_t pending_valid[2];       ///< the newest one used ≥ 2 chips
-    uint64_t pending_arrival[2];
-    uint64_t idle_since_us;         ///< hold with no finger: stepped every 10 ms from here
 } sg_slip_law_t;
 
 /// Output of the active law (N), or NaN when kind is NONE.

@@ -127,7 +127,7 @@ class Gripper:
         self.state = Session()
         self.f_d = 0.0
         self.mode = "idle"
-        self._law = ffi.new("sg_slip_law_t *")  # the servo's slip law as last read (_sync_law)
+        self._law = ffi.new("sg_servo_law_t *")  # the servo's slip law as last read (_sync_law)
         self._law_events = 0
         self._active = None  # the LinearSlip / RotationalSlip the servo runs, whose state _sync_law copies back
         self._armed = False
@@ -275,10 +275,12 @@ class Gripper:
                         ", ".join(f"{n} {what}" for what, n in lost.items() if n) + " lost")
 
     # -- the loop --------------------------------------------------------------------------------
-    def _event(self, kind: str, text: str) -> None:
-        self.state.events.append(Event(self.rt.now(), kind, text))
+    def _event(self, kind: str, text: str, t: float | None = None) -> None:
+        """Records an event at `t` (s, the runtime's clock; default now)."""
+        t = self.rt.now() if t is None else t
+        self.state.events.append(Event(t, kind, text))
         if self.recorder is not None:
-            self.recorder.write("/events", self.rt.now(), kind=kind, text=text)
+            self.recorder.write("/events", t, kind=kind, text=text)
 
     def _set_force(self, f_d: float) -> None:
         """The grasp force the servo controls to from now on (N; the servo clamps to ±max_force)."""
@@ -386,9 +388,11 @@ class Gripper:
                                             used_mask=w.used_mask)
         self._sync_law()
 
-    #: sg_slip_kind → the session's mode while the servo runs that law
+    #: sg_slip_kind → the session's mode while the servo runs that law, and the law's field for its controller
     LAW_MODES = {lib.SG_SLIP_HOLD: "hold", lib.SG_SLIP_LINEAR: "slide", lib.SG_SLIP_ROTATE: "rotate",
                  lib.SG_SLIP_HINGE: "hinge"}
+    LAW_FIELDS = {lib.SG_SLIP_HOLD: "hold", lib.SG_SLIP_LINEAR: "linear", lib.SG_SLIP_ROTATE: "rotate",
+                  lib.SG_SLIP_HINGE: "hinge"}
 
     def _set_law(self, kind: int, ctrl=None) -> None:
         """The servo steps `ctrl` (the slip controller of sg_slip_kind `kind`; its state is copied) from now on,
@@ -398,40 +402,35 @@ class Gripper:
         law = ffi.new("sg_slip_law_t *")
         law.kind = kind
         if kind != lib.SG_SLIP_NONE:
-            hold = ctrl if kind == lib.SG_SLIP_HOLD else SlipAvoidance(self._need_contact(),
-                                                                       self._limited(SlipAvoidanceConfig))
-            law.hold = hold.c[0]
+            law.hold = SlipAvoidance(self._need_contact(), self._limited(SlipAvoidanceConfig)).c[0]
+            setattr(law, self.LAW_FIELDS[kind], ctrl.c[0])  # a hold's own state replaces the default one
             law.f_min = self.config.f_min
-            if kind == lib.SG_SLIP_LINEAR:
-                law.linear = ctrl.c[0]
-            elif kind == lib.SG_SLIP_ROTATE:
-                law.rotate = ctrl.c[0]
-            elif kind == lib.SG_SLIP_HINGE:
-                law.hinge = ctrl.c[0]
         self.servo.set_law(law)
-        self._active = ctrl if kind in (lib.SG_SLIP_LINEAR, lib.SG_SLIP_ROTATE) else None
+        self._active = (self.LAW_FIELDS[kind], ctrl) if kind in (lib.SG_SLIP_LINEAR, lib.SG_SLIP_ROTATE) else None
         self._sync_law()
 
     def _sync_law(self) -> None:
         """Reads the servo's law: its f_d and mode, the active controller's state, and any fallback it made."""
-        law = self._law
-        self.servo.law(law)
-        if law.events != self._law_events:
-            self._law_events = law.events
-            if law.event != lib.SG_SLIP_EVENT_DONE:
-                self._event("fallback", f"{self.LAW_MODES.get(law.event_from, '?')} → hold at {law.event_f_d:.2f} "
-                                        f"N: {self._law_event_reason(law)}")
-        if self._active is not None:
-            self._active.c[0] = law.linear if isinstance(self._active, LinearSlip) else law.rotate
-        if law.kind != lib.SG_SLIP_NONE:
-            self.mode = self.LAW_MODES[law.kind]
-            self.f_d = float(lib.sg_slip_law_f_d(law))
+        run = self._law
+        self.servo.law(run)
+        if run.events != self._law_events:
+            self._law_events = run.events
+            if run.event != lib.SG_LAW_EVENT_DONE:
+                self._event("fallback", f"{self.LAW_MODES.get(run.event_from, '?')} → hold at {run.event_f_d:.2f} "
+                                        f"N: {self._law_event_reason(run)}", run.event_us * 1e-6)
+        if self._active is not None:  # a slide or rotation: its wrapper reads what the servo made of it
+            name, ctrl = self._active
+            ctrl.c[0] = getattr(run.law, name)
+        if run.law.kind != lib.SG_SLIP_NONE:
+            self.mode = self.LAW_MODES[run.law.kind]
+            self.f_d = float(lib.sg_slip_law_f_d(ffi.addressof(run.law)))
 
-    def _law_event_reason(self, law) -> str:
-        if law.event == lib.SG_SLIP_EVENT_FT_STALE:
-            return f"F/T data stale ({ft_reason(int(law.event_flags))})"
-        if law.event == lib.SG_SLIP_EVENT_VEL_STALE:
-            fingers = ", ".join(str(k + 1) for k in (0, 1) if law.event_finger & (1 << k))
+    def _law_event_reason(self, run) -> str:
+        """Why the servo made the law (an sg_servo_law_t) a hold, in words."""
+        if run.event == lib.SG_LAW_EVENT_FT_STALE:
+            return f"F/T data stale ({ft_reason(int(run.event_flags))})"
+        if run.event == lib.SG_LAW_EVENT_VEL_STALE:
+            fingers = ", ".join(str(k + 1) for k in (0, 1) if run.event_finger & (1 << k))
             return f"velocity data stale (finger {fingers}: no window for {self.config.velocity_max_age * 1e3:.0f} ms)"
         return "a velocity sensor has fewer than two valid chips"
 

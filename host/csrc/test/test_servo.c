@@ -8,6 +8,7 @@
 #include <string.h>
 
 #include "servo.h"
+#include "servo_fixture.h"
 #include "sg_test.h"
 
 static sg_supervisor_input_t fresh(uint64_t now)
@@ -108,15 +109,6 @@ static void record(uint8_t out[36], uint32_t seq, uint32_t status, int32_t fz_co
     out[11] = (uint8_t)status;
     const uint32_t u = (uint32_t)fz_counts;  // Fz is the third count, bytes 20..23
     out[20] = (uint8_t)(u >> 24); out[21] = (uint8_t)(u >> 16); out[22] = (uint8_t)(u >> 8); out[23] = (uint8_t)u;
-}
-
-static sg_servo_t *new_servo(void)
-{
-    sg_servo_t *s = calloc(1, sizeof *s);
-    sg_servo_config_t cfg;
-    sg_servo_default_config(&cfg);
-    SG_CHECK(sg_servo_init(s, &cfg) == SG_OK);
-    return s;
 }
 
 static void test_records_and_sequences(void)

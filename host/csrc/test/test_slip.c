@@ -8,6 +8,7 @@
 #include <string.h>
 
 #include "servo.h"
+#include "servo_fixture.h"
 #include "sg_test.h"
 
 static const sg_contact_t CONTACT = {0.5, 0.005};
@@ -96,15 +97,6 @@ static void test_steps(void)
     SG_CHECK(sg_hinge_step(&h, huge, still) == 45.0);
 }
 
-static sg_servo_t *new_servo(void)
-{
-    sg_servo_t *s = calloc(1, sizeof *s);
-    sg_servo_config_t cfg;
-    sg_servo_default_config(&cfg);
-    SG_CHECK(sg_servo_init(s, &cfg) == SG_OK);
-    return s;
-}
-
 /// A record of both boxes with F_x = fx N (box 2 mirrored: the same load in {M}), 10⁶ counts per N.
 static void feed_ft(sg_servo_t *s, uint32_t seq, double fx, uint64_t now)
 {
@@ -161,7 +153,8 @@ static sg_slip_law_t law_of(uint8_t kind)
 static void test_law_pairs(void)
 {
     sg_servo_t *s = primed(1);
-    sg_slip_law_t law = law_of(SG_SLIP_LINEAR), out;
+    sg_slip_law_t law = law_of(SG_SLIP_LINEAR);
+    sg_servo_law_t out;
     law.kind = 9;
     SG_CHECK(sg_servo_set_law(s, &law) == SG_ERR_RANGE);
     law.kind = SG_SLIP_LINEAR;
@@ -176,12 +169,11 @@ static void test_law_pairs(void)
     SG_CHECK(out.steps == 0 && out.pending[0] == 2);
     feed_window(s, 1, 0.020f, 0.008333f, 7, t += 1000);
     sg_servo_get_law(s, &out);
-    SG_CHECK(out.steps == 1 && out.pairs == 1 && out.kind == SG_SLIP_LINEAR);
-    SG_CHECK(fabs(out.linear.t - 0.5 * (2 * 0.008333 + 0.008333)) < 1e-6);
+    SG_CHECK(out.steps == 1 && out.pairs == 1 && out.law.kind == SG_SLIP_LINEAR);
+    SG_CHECK(fabs(out.law.linear.t - 0.5 * (2 * 0.008333 + 0.008333)) < 1e-6);
     // v̄_x = ½ (20 mm/s + 20 mm/s): finger 1's dt-weighted mean of 10 and 30 is 20 mm/s, finger 2 sent 20
-    SG_CHECK(fabs(out.linear.p - 0.020 * out.linear.t) < 1e-8);
-    SG_CHECK(out.step_us == t && out.step_window_us == t);
-    SG_CHECK(s->f_d_request == (float)out.linear.f_d);  // its force is the request before the next tick
+    SG_CHECK(fabs(out.law.linear.p - 0.020 * out.law.linear.t) < 1e-8);
+    SG_CHECK(s->f_d_request == (float)out.law.linear.f_d);  // its force is the request before the next tick
     // while not in FORCE mode nothing of the law reaches f_d
     SG_CHECK(sg_servo_set_target(s, SG_SERVO_IDLE, 0.0f) == SG_OK);
     feed_window(s, 0, 0.010f, 0.008333f, 7, t += 1000);
@@ -195,13 +187,14 @@ static void test_law_fallbacks(void)
 {
     // no F/T ever: the next tick's OPEN_LOOP turns a slide into a hold at max(f_d, f_min)
     sg_servo_t *s = primed(0);
-    sg_slip_law_t law = law_of(SG_SLIP_LINEAR), out;
+    sg_slip_law_t law = law_of(SG_SLIP_LINEAR);
+    sg_servo_law_t out;
     SG_CHECK(sg_servo_set_law(s, &law) == SG_OK);
     sg_servo_tick(s, 3000, 3000);
     sg_servo_get_law(s, &out);
-    SG_CHECK(out.kind == SG_SLIP_HOLD && out.event == SG_SLIP_EVENT_FT_STALE && out.events == 1);
+    SG_CHECK(out.law.kind == SG_SLIP_HOLD && out.event == SG_LAW_EVENT_FT_STALE && out.events == 1);
     SG_CHECK(out.event_from == SG_SLIP_LINEAR && (out.event_flags & SG_SUP_FT1_NEVER));
-    SG_CHECK(out.event_f_d == 4.0 && s->f_d_request == 4.0f);
+    SG_CHECK(out.event_f_d == 4.0 && s->f_d_request == 4.0f && out.event_us == 3000u);
     free(s);
 
     // finger 2's board silent for more than 100 ms while finger 1's windows come: a hold, naming finger 2
@@ -217,7 +210,7 @@ static void test_law_fallbacks(void)
         sg_servo_tick(s, t, t);
     }
     sg_servo_get_law(s, &out);
-    SG_CHECK(out.kind == SG_SLIP_HOLD && out.event == SG_SLIP_EVENT_VEL_STALE && out.event_finger == 2u);
+    SG_CHECK(out.law.kind == SG_SLIP_HOLD && out.event == SG_LAW_EVENT_VEL_STALE && out.event_finger == 2u);
     // the hold goes on with finger 1 alone: its windows keep stepping it
     const uint64_t steps = out.steps, pairs = out.pairs;
     for (int i = 0; i < 8; i++) {
@@ -237,7 +230,7 @@ static void test_law_fallbacks(void)
     t = 1000;
     feed_window(s, 0, 0.0f, 0.008333f, 0, t += 1000);
     sg_servo_get_law(s, &out);
-    SG_CHECK(out.kind == SG_SLIP_HOLD && out.event == SG_SLIP_EVENT_VEL_INVALID && out.event_finger == 1u);
+    SG_CHECK(out.law.kind == SG_SLIP_HOLD && out.event == SG_LAW_EVENT_VEL_INVALID && out.event_finger == 1u);
     free(s);
 
     // a slide that reaches its target holds from its last force
@@ -246,7 +239,7 @@ static void test_law_fallbacks(void)
     SG_CHECK(sg_servo_set_law(s, &law) == SG_OK);
     t = 1000;
     seq = 2;
-    for (int i = 0; i < 200 && s->law.kind == SG_SLIP_LINEAR; i++) {  // 0.1 m/s: 19 mm in 23 pairs
+    for (int i = 0; i < 200 && s->law.law.kind == SG_SLIP_LINEAR; i++) {  // 0.1 m/s: 19 mm in 23 pairs
         t += 8333;
         feed_ft(s, seq++, 1.0, t);
         feed_window(s, 0, 0.1f, 0.008333f, 7, t);
@@ -254,9 +247,9 @@ static void test_law_fallbacks(void)
         sg_servo_tick(s, t, t);
     }
     sg_servo_get_law(s, &out);
-    SG_CHECK(out.kind == SG_SLIP_HOLD && out.event == SG_SLIP_EVENT_DONE && out.linear.done);
-    SG_CHECK(out.linear.p >= 0.019 && out.linear.p < 0.019 + 0.1 * 0.008334);  // one pair past 19 mm at most
-    SG_CHECK(out.event_f_d == fmin(out.linear.f_d, 45.0) && out.steps == 23);
+    SG_CHECK(out.law.kind == SG_SLIP_HOLD && out.event == SG_LAW_EVENT_DONE && out.law.linear.done);
+    SG_CHECK(out.law.linear.p >= 0.019 && out.law.linear.p < 0.019 + 0.1 * 0.008334);  // one pair past 19 mm at most
+    SG_CHECK(out.event_f_d == fmin(out.law.linear.f_d, 45.0) && out.steps == 23);
     free(s);
 }
 

@@ -63,8 +63,6 @@ def c_config(cfg: Any, ctype: str):
     return ffi.new(f"{ctype} *", {f.name: c_value(getattr(cfg, f.name)) for f in dataclasses.fields(cfg)})
 
 
-def c_contact(contact: Any):
-    """sg_contact_t of a ContactEstimate (μ̄_c, r̄ in m)."""
-    from slipgrip._core import ffi
-
-    return ffi.new("sg_contact_t *", {"mu_c": float(contact.mu_c), "r": float(contact.r)})[0]
+def c_contact(contact: Any) -> tuple[float, float]:
+    """A ContactEstimate (μ̄_c, r̄ in m) as the C steps take an sg_contact_t by value."""
+    return float(contact.mu_c), float(contact.r)

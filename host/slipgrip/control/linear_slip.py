@@ -8,7 +8,9 @@ a trapezoidal trajectory by modulating the grasp force.
 
 Done (hand over to slip-avoidance) when the target is reached (within `tolerance`), when the trajectory time
 has run out and the object is past the target, or when the time has run out and the object has stood still
-(slower than `still_speed`) for `settle_time` short of the target. The wait matters for fast trajectories:
+(slower than `still_speed`) for `settle_time` short of the target while f_n,c is at f_n,min (nothing left to
+let it go on: in stick-slip it stands still between bursts while the force is still coming down). The wait
+matters for fast trajectories:
 an object that overshot the commanded velocity is stopped by a force spike, and the gripper needs about a
 force-loop settling time to release it again, after which v_c = k_P,v (p_d − p) lets it finish the slide
 (the paper's 0.1 s slide takes 0.17 s)."""
@@ -37,8 +39,8 @@ class LinearSlipConfig:
     integral_limit: float = nonnegative(20.0, "N: |k_I,l ∫e| is clamped (anti-windup)")
     tolerance: float = nonnegative(1e-3, "m: target reached")
     still_speed: float = nonnegative(2e-3, "m/s: \"not moving\"")
-    # s: still this long after the trajectory time → give up short of the target (≈ the force loop's settling
-    # time, the paper's t_s of 0.07–0.1 s)
+    # s: still this long, at f_n,min, after the trajectory time → give up short of the target (≈ the force
+    # loop's settling time, the paper's t_s of 0.07–0.1 s)
     settle_time: float = nonnegative(0.1, "s")
     max_force: float = positive(45.0, "N: f_d never exceeds it, the gripper's limit (SessionConfig.max_force)")
 

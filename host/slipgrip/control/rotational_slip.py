@@ -38,7 +38,9 @@ class RotationalSlipConfig:
     integral_limit: float = nonnegative(20.0, "N: |k_I,τ ∫e_ω| is clamped (anti-windup)")
     tolerance: float = nonnegative(math.radians(1.0), "rad: target reached")
     still_speed: float = nonnegative(0.02, "rad/s: \"not turning\"")
-    settle_time: float = nonnegative(0.1, "s: still this long after the trajectory time → done short of the target")
+    # still this long after the trajectory time, at the force floor max(f̄_t, f̄_t at the start)/μ̄_c or f_n,min
+    # (nothing left to let it turn on) → done short of the target
+    settle_time: float = nonnegative(0.1, "s: still this long at the floor after the trajectory time → done")
     derivative_cutoff_hz: float = nonnegative(10.0, "Hz: low-pass on dω_a/dt and the \"still moving\" test; 0: raw")
     # Decreases of f_d decay by this factor per step (0: at once). The paper's grasp loop was near-perfect;
     # ours undershoots a step from ~15 N down to ~1 N, the pads let go and the object drops: on the plastic

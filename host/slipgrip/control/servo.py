@@ -146,7 +146,7 @@ class Servo:
             raise ValueError(f"unknown slip law kind {law.kind}")
 
     def law(self, out) -> None:
-        """Copies the servo's slip law, its counters and last event into `out` (an sg_slip_law_t *)."""
+        """Copies the servo's slip law, its counters and last event into `out` (an sg_servo_law_t *)."""
         lib.sg_servo_get_law(self.c, out)
 
     def queue(self, link: int, data: bytes) -> bool:
