@@ -129,7 +129,7 @@ class Gripper:
         self.mode = "idle"
         self._law = ffi.new("sg_servo_law_t *")  # the servo's slip law as last read (_sync_law)
         self._law_events = 0
-        self._active = None  # the LinearSlip / RotationalSlip the servo runs, whose state _sync_law copies back
+        self._active = None  # (law field, LinearSlip / RotationalSlip) the servo runs; _sync_law copies its state back
         self._armed = False
         self._grasping = False
         self.readings: Readings | None = None
@@ -388,11 +388,9 @@ class Gripper:
                                             used_mask=w.used_mask)
         self._sync_law()
 
-    #: sg_slip_kind → the session's mode while the servo runs that law, and the law's field for its controller
-    LAW_MODES = {lib.SG_SLIP_HOLD: "hold", lib.SG_SLIP_LINEAR: "slide", lib.SG_SLIP_ROTATE: "rotate",
-                 lib.SG_SLIP_HINGE: "hinge"}
-    LAW_FIELDS = {lib.SG_SLIP_HOLD: "hold", lib.SG_SLIP_LINEAR: "linear", lib.SG_SLIP_ROTATE: "rotate",
-                  lib.SG_SLIP_HINGE: "hinge"}
+    #: sg_slip_kind → (the session's mode while the servo runs that law, the law's field for its controller)
+    LAWS = {lib.SG_SLIP_HOLD: ("hold", "hold"), lib.SG_SLIP_LINEAR: ("slide", "linear"),
+            lib.SG_SLIP_ROTATE: ("rotate", "rotate"), lib.SG_SLIP_HINGE: ("hinge", "hinge")}
 
     def _set_law(self, kind: int, ctrl=None) -> None:
         """The servo steps `ctrl` (the slip controller of sg_slip_kind `kind`; its state is copied) from now on,
@@ -403,10 +401,10 @@ class Gripper:
         law.kind = kind
         if kind != lib.SG_SLIP_NONE:
             law.hold = SlipAvoidance(self._need_contact(), self._limited(SlipAvoidanceConfig)).c[0]
-            setattr(law, self.LAW_FIELDS[kind], ctrl.c[0])  # a hold's own state replaces the default one
+            setattr(law, self.LAWS[kind][1], ctrl.c[0])  # a hold's own state replaces the default one
             law.f_min = self.config.f_min
         self.servo.set_law(law)
-        self._active = (self.LAW_FIELDS[kind], ctrl) if kind in (lib.SG_SLIP_LINEAR, lib.SG_SLIP_ROTATE) else None
+        self._active = (self.LAWS[kind][1], ctrl) if kind in (lib.SG_SLIP_LINEAR, lib.SG_SLIP_ROTATE) else None
         self._sync_law()
 
     def _sync_law(self) -> None:
@@ -416,13 +414,13 @@ class Gripper:
         if run.events != self._law_events:
             self._law_events = run.events
             if run.event != lib.SG_LAW_EVENT_DONE:
-                self._event("fallback", f"{self.LAW_MODES.get(run.event_from, '?')} → hold at {run.event_f_d:.2f} "
+                self._event("fallback", f"{self.LAWS.get(run.event_from, ('?',))[0]} → hold at {run.event_f_d:.2f} "
                                         f"N: {self._law_event_reason(run)}", run.event_us * 1e-6)
         if self._active is not None:  # a slide or rotation: its wrapper reads what the servo made of it
             name, ctrl = self._active
             ctrl.c[0] = getattr(run.law, name)
         if run.law.kind != lib.SG_SLIP_NONE:
-            self.mode = self.LAW_MODES[run.law.kind]
+            self.mode = self.LAWS[run.law.kind][0]
             self.f_d = float(lib.sg_slip_law_f_d(ffi.addressof(run.law)))
 
     def _law_event_reason(self, run) -> str:

@@ -568,7 +568,7 @@ def _suspension(c: SimulatedURController, since: float, until: float) -> float:
     return max([b.timestamp - a.timestamp - a.t for a, b in zip(calls, calls[1:])] + [0.0])
 
 
-def _check_program_timing(c: SimulatedURController, robot: URRobot, since: float, until: float) -> None:
+def _check_program_timing(c: SimulatedURController, robot: URRobot, since: float, until: float) -> int:
     """The two conditions the tracking bounds are derived under, asserted: the program never held a target
     (the driver answered within HOST_LATENESS, which its extrapolation covers), and the simulator (the test's
     infrastructure, not the code under test) never suspended the program. Its control thread does that only
@@ -576,7 +576,7 @@ def _check_program_timing(c: SimulatedURController, robot: URRobot, since: float
     HOST_LATENESS derives for a Python thread on a 2-core machine with one core busy (measured with
     `stress-ng --cpu 1`: up to 7 ms): no allowance is made for it, a suspension fails the test as a simulator
     stall. (On a CB3 the host may be 2 cycles late before the program extrapolates and 2 + 3 before it holds:
-    16 and 40 ms.)"""
+    16 and 40 ms.) Returns the most cycles the program extrapolated."""
     gap = _suspension(c, since, until)
     assert gap <= 1e-9, (f"simulator stall: the simulated controller suspended the program for {gap * 1e3:.0f} "
                          f"ms (its control thread more than {STALL_FRAMES} frames late); " + _stalls(c))
@@ -586,6 +586,7 @@ def _check_program_timing(c: SimulatedURController, robot: URRobot, since: float
                              f"last setpoint, its extrapolation covers {horizon} "
                              f"({horizon * robot.config.period * 1e3:g} ms ≥ HOST_LATENESS "
                              f"{ur_script.HOST_LATENESS * 1e3:g} ms); host {robot.stats}")
+    return past
 
 
 def _servoj_l1_gain(cfg: URConfig) -> tuple[float, float]:
@@ -650,13 +651,13 @@ def _track_move_down(controller: SimulatedURController, robot: URRobot, d: float
     # A host up to HOST_LATENESS late makes the program extrapolate up to E cycles (`_extrapolation_error`):
     # targets off by ≤ ½·a·T²·E(E + 1) (0.069 mm), which servoj passes on at most its L1 gain (1.27) times
     # (0.088 mm). Asserted first: it never held a target, the simulator never suspended it.
-    _check_program_timing(controller, robot, start, start + T)
+    past = _check_program_timing(controller, robot, start, start + T)
     l1_gain, speed_gain = _servoj_l1_gain(cfg)
     e_max, e_integral = _extrapolation_error(robot.program, a_peak)
     tol = a_peak * lag.acceleration_gain + j_peak * tau**3 / 6 + v_peak * LINK_LATENCY + l1_gain * e_max
     err = np.abs(z - plan[:, 0])
     print(f"\n{d * 1e3:g} mm in {T:g} s: max |z - z_plan(t - {lag.delay * 1e3:g} ms)| {err.max() * 1e3:.3f} mm "
-          f"(tolerance {tol * 1e3:.3f} mm; up to {_extrapolated_cycles(controller, start, start + T)} cycles "
+          f"(tolerance {tol * 1e3:.3f} mm; up to {past} cycles "
           f"extrapolated); peak speed {-vz.min() * 1e3:.2f} mm/s (plan {v_peak * 1e3:.2f}); {len(arm)} cycles")
     assert err.max() <= tol, _stalls(controller)
     # the speed is the delayed plan's but for the derivative of that error: ≤ max|jerk|·|1/gain − τ²/2|

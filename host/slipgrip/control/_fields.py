@@ -1,7 +1,7 @@
-"""Range rules of the controller configs (pure Python, no C to check them): each field carries its rule in
-its metadata beside the "allowed" text the core_c wrappers' config fields give (read with
+"""Range rules of the controller configs (checked here: the C steps of slip.h take them as given): each field
+carries its rule in its metadata beside the "allowed" text the core_c wrappers' config fields give (read with
 slipgrip.core._ffi.allowed), so the check and its message are one, and `validate` names every field out of
-range with its value and the allowed range."""
+range with its value and the allowed range. `c_config` and `c_contact` hand the checked values to slip.h."""
 from __future__ import annotations
 
 import dataclasses
@@ -50,7 +50,6 @@ def validate(cfg: Any) -> None:
             bad.append(f"{f.name} = {value!r} (allowed: {allowed(type(cfg), f.name)})")
     if bad:
         raise ValueError(f"{type(cfg).__name__}: " + "; ".join(bad))
-
 
 
 def c_config(cfg: Any, ctype: str):

@@ -59,7 +59,7 @@ class LinearSlip:
             raise ValueError(f"distance must be > 0 m, got {distance}")
         if not (math.isfinite(f_start) and f_start > 0):
             raise ValueError(f"f_start (the holding force, N) must be > 0, got {f_start}")
-        self.trajectory = Trapezoid(distance, duration)
+        Trapezoid(distance, duration)  # refuses a duration that is not finite and > 0 (the C step follows it)
         self.contact = contact
         self.config = config or LinearSlipConfig()
         self.c = ffi.new("sg_linear_slip_t *")

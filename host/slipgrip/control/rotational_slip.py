@@ -66,7 +66,7 @@ class RotationalSlip:
             raise ValueError(f"angle must be > 0 rad, got {angle}")
         if not (math.isfinite(f_start) and f_start > 0):
             raise ValueError(f"f_start (the holding force, N) must be > 0, got {f_start}")
-        self.trajectory = Trapezoid(angle, duration)
+        Trapezoid(angle, duration)  # refuses a duration that is not finite and > 0 (the C step follows it)
         self.contact = contact
         self.config = config or RotationalSlipConfig()
         self.c = ffi.new("sg_rotational_slip_t *")
